@@ -1,0 +1,299 @@
+//! The command line: argument parsing (clap), the subcommands, progress bars and exit codes.
+//! `main.rs` only calls [`main`], so the whole CLI can be driven in-process by tests.
+
+use std::ffi::OsString;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+
+use crate::output::OutputPlan;
+use crate::pipeline::{self, Progress, RunError};
+use crate::scene::{self, BUILTIN, DEFAULT_SCENE, Scene};
+use crate::sim::World;
+
+/// Exit code of a run stopped because the simulation went unstable (frames before it are kept).
+pub const EXIT_UNSTABLE: u8 = 3;
+
+#[derive(Debug, Parser)]
+#[command(
+    name = "liquidlight",
+    version,
+    about = "Simulate fluids with SPH and render colour-mapped frames (PNG, GIF), headless.",
+    long_about = "Simulate fluids with SPH (smoothed-particle hydrodynamics) and render colour-mapped \
+frame sequences, headless.\n\nStart with `liquidlight render` (the thesis dam break into ./liquidlight-out/), \
+`liquidlight scenes` for the shipped scenes, and `liquidlight keys` for every scene-file key.",
+    after_help = "Exit codes: 0 success, 1 bad input or I/O error, 2 bad command line, 3 the simulation went unstable (frames so far are kept)."
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Command,
+    /// Print nothing but errors.
+    #[arg(short, long, global = true)]
+    quiet: bool,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Simulate a scene and write its frames (PNG), an animated GIF and CSV dumps.
+    Render(RenderArgs),
+    /// Validate a scene and print what a render would do: particles, steps, frames, memory.
+    Check {
+        /// Scene file, or the name of a shipped scene (see `liquidlight scenes`).
+        scene: String,
+    },
+    /// List the shipped scenes.
+    Scenes,
+    /// Print every scene-file key with its type, default and meaning (Markdown).
+    Keys,
+}
+
+#[derive(Debug, Args)]
+struct RenderArgs {
+    /// Scene file, or the name of a shipped scene [default: the thesis dam break, dam_break_2d].
+    scene: Option<String>,
+
+    /// Folder for the PNG frames frame_00000.png, frame_00001.png, ….
+    #[arg(long, value_name = "DIR", default_value = "liquidlight-out", help_heading = "Outputs")]
+    out: PathBuf,
+    /// Do not write PNG frames (with --gif or --dump-csv, to get only those).
+    #[arg(long, help_heading = "Outputs")]
+    no_png: bool,
+    /// Also write an animated GIF, its frame delays matching the scene's fps.
+    #[arg(long, value_name = "FILE", help_heading = "Outputs")]
+    gif: Option<PathBuf>,
+    /// Also write DIR/frame_NNNNN.csv per frame: t,x,y[,z],vx,vy[,vz],rho,fluid, one row per particle.
+    #[arg(long, value_name = "DIR", help_heading = "Outputs")]
+    dump_csv: Option<PathBuf>,
+
+    /// Simulated seconds, overriding the scene's [time] duration.
+    #[arg(long, value_name = "S", help_heading = "Overrides")]
+    duration: Option<f64>,
+    /// Image size in pixels, overriding [render] width and height, e.g. 1024x768.
+    #[arg(long, value_name = "WxH", value_parser = parse_size, help_heading = "Overrides")]
+    size: Option<(u32, u32)>,
+
+    /// Worker threads [default: one per core]. Results are bit-identical for any count.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16).range(1..=1024), help_heading = "Performance")]
+    threads: Option<u16>,
+}
+
+fn parse_size(s: &str) -> Result<(u32, u32), String> {
+    let (w, h) = s.split_once(['x', 'X']).ok_or_else(|| format!("`{s}` is not WIDTHxHEIGHT, e.g. 640x480"))?;
+    let parse = |v: &str| v.trim().parse::<u32>().map_err(|_| format!("`{v}` is not a whole number of pixels"));
+    Ok((parse(w)?, parse(h)?))
+}
+
+/// Runs the CLI with `args` (program name first) and returns the process exit code; errors are
+/// printed to stderr with their whole cause chain.
+pub fn main<I, T>(args: I) -> ExitCode
+where
+    I: IntoIterator<Item = T>,
+    T: Into<OsString> + Clone,
+{
+    let cli = match Cli::try_parse_from(args) {
+        Ok(cli) => cli,
+        Err(e) => {
+            let _ = e.print();
+            return ExitCode::from(if e.use_stderr() { 2 } else { 0 });
+        }
+    };
+    match run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            for cause in e.chain().skip(1) {
+                eprintln!("  caused by: {cause}");
+            }
+            ExitCode::from(exit_code(&e))
+        }
+    }
+}
+
+/// The exit code for an error returned by [`run`].
+pub fn exit_code(e: &anyhow::Error) -> u8 {
+    match e.downcast_ref::<RunError>() {
+        Some(RunError::Unstable { .. }) => EXIT_UNSTABLE,
+        _ => 1,
+    }
+}
+
+pub fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Render(args) => render(args, cli.quiet),
+        Command::Check { scene } => check(&scene),
+        Command::Scenes => {
+            list_scenes();
+            Ok(())
+        }
+        Command::Keys => {
+            print!("{}", scene::reference::markdown());
+            Ok(())
+        }
+    }
+}
+
+fn load(arg: &str) -> Result<Scene> {
+    Ok(Scene::load_path_or_builtin(arg)?)
+}
+
+fn render(args: RenderArgs, quiet: bool) -> Result<()> {
+    let mut scene = load(args.scene.as_deref().unwrap_or(DEFAULT_SCENE))?;
+    if let Some(d) = args.duration {
+        scene.set_duration(d).map_err(|e| anyhow::anyhow!("--duration: {e}"))?;
+    }
+    if let Some((w, h)) = args.size {
+        scene.set_size(w, h).map_err(|e| anyhow::anyhow!("--size: {e}"))?;
+    }
+    let plan = OutputPlan {
+        png_dir: (!args.no_png).then(|| args.out.clone()),
+        gif: args.gif.clone(),
+        csv_dir: args.dump_csv.clone(),
+    };
+    if plan.png_dir.is_none() && plan.gif.is_none() && plan.csv_dir.is_none() {
+        bail!("nothing to write: --no-png without --gif or --dump-csv");
+    }
+    let threads = args.threads.map_or(0, usize::from);
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().context("cannot start worker threads")?;
+    let bar = Bar::new(quiet);
+    let result = pool.install(|| pipeline::run(&scene, &plan, &bar));
+    let summary = match &result {
+        Ok(s) => *s,
+        Err(RunError::Unstable { summary, .. }) => *summary,
+        Err(RunError::Output(_)) => Default::default(),
+    };
+    if !quiet && summary.frames > 0 {
+        let mut wrote = Vec::new();
+        if let Some(d) = &plan.png_dir {
+            wrote.push(format!("{}/", d.display()));
+        }
+        if let Some(g) = &plan.gif {
+            wrote.push(g.display().to_string());
+        }
+        if let Some(d) = &plan.csv_dir {
+            wrote.push(format!("{}/ (CSV)", d.display()));
+        }
+        println!(
+            "{} particles, {} steps, {:.2} s wall ({:.2} M particle-steps/s), {} frames written to {}",
+            summary.particles,
+            summary.steps,
+            summary.wall_s,
+            summary.particle_steps_per_s() / 1e6,
+            summary.frames,
+            wrote.join(", ")
+        );
+    }
+    result.with_context(|| format!("rendering scene {}", scene.origin))?;
+    Ok(())
+}
+
+fn check(arg: &str) -> Result<()> {
+    let scene = load(arg)?;
+    let n = scene.particle_count();
+    let dim = scene.dimensions;
+    let per_particle =
+        if dim == 2 { World::<glam::Vec2>::bytes_per_particle() } else { World::<glam::Vec3>::bytes_per_particle() };
+    let r = &scene.render;
+    let frame_bytes = u64::from(r.width) * u64::from(r.height) * 7;
+    println!("{}  [{}]", scene.name, scene.origin);
+    println!(
+        "  {dim}D, {n} particles ({} fluid{}, {} block{}), h = {}",
+        scene.fluids.len(),
+        plural(scene.fluids.len()),
+        scene.blocks.len(),
+        plural(scene.blocks.len()),
+        scene.fluids[0].h
+    );
+    println!(
+        "  {} steps of {} s = {} s simulated; {} frames at {} fps, {}×{} px, colour = {:?}",
+        scene.steps(),
+        scene.time.dt,
+        scene.time.duration,
+        scene.frame_count(),
+        r.fps,
+        r.width,
+        r.height,
+        r.colour
+    );
+    println!(
+        "  memory ≈ {:.1} MB of simulation state + {:.1} MB per frame in flight",
+        (n as f64 * per_particle as f64) / 1e6,
+        frame_bytes as f64 / 1e6
+    );
+    println!("  ok");
+    Ok(())
+}
+
+fn plural(n: usize) -> &'static str {
+    if n == 1 { "" } else { "s" }
+}
+
+fn list_scenes() {
+    let width = BUILTIN.iter().map(|b| b.name.len()).max().unwrap_or(0);
+    for b in BUILTIN {
+        match Scene::parse(b.text, &format!("builtin:{}", b.name)) {
+            Ok(s) => println!(
+                "{:width$}  {} ({}D, {} particles, {} s)",
+                b.name,
+                s.name,
+                s.dimensions,
+                s.particle_count(),
+                s.time.duration
+            ),
+            Err(e) => println!("{:width$}  (invalid: {e})", b.name),
+        }
+    }
+    println!("\nRender one with `liquidlight render NAME` or `liquidlight render scenes/NAME.toml`.");
+}
+
+/// The indicatif progress bar on stderr; hidden when stderr is not a terminal or with --quiet.
+struct Bar(ProgressBar);
+
+impl Bar {
+    fn new(quiet: bool) -> Self {
+        let target = if quiet { ProgressDrawTarget::hidden() } else { ProgressDrawTarget::stderr() };
+        let bar = ProgressBar::with_draw_target(None, target);
+        bar.set_style(
+            ProgressStyle::with_template("{bar:30.cyan/blue} {pos}/{len} steps  t = {msg} s  {per_sec}  ETA {eta}")
+                .expect("valid template")
+                .progress_chars("█▉▊▋▌▍▎▏ "),
+        );
+        Bar(bar)
+    }
+}
+
+impl Progress for Bar {
+    fn start(&self, steps: u64) {
+        self.0.set_length(steps);
+    }
+    fn step(&self, step: u64, time: f64) {
+        self.0.set_position(step);
+        if step.is_multiple_of(8) {
+            self.0.set_message(format!("{time:.2}"));
+        }
+    }
+    fn finish(&self) {
+        self.0.finish_and_clear();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use clap::CommandFactory;
+
+    use super::*;
+
+    #[test]
+    fn clap_definition_is_consistent() {
+        Cli::command().debug_assert();
+    }
+
+    #[test]
+    fn size_parser() {
+        assert_eq!(parse_size("640x480"), Ok((640, 480)));
+        assert!(parse_size("640").is_err());
+        assert!(parse_size("axb").is_err());
+    }
+}

@@ -1,0 +1,3 @@
+fn main() -> std::process::ExitCode {
+    liquidlight::cli::main(std::env::args_os())
+}

@@ -1,0 +1,31 @@
+//! CSV particle dumps: `t,x,y,vx,vy,rho,fluid` (2D) or `t,x,y,z,vx,vy,vz,rho,fluid` (3D), one row
+//! per particle in id order. Floats are printed in their shortest round-trip form, so equal
+//! dumps mean equal bits.
+
+use std::fmt::Write as _;
+use std::io::Write as _;
+use std::path::Path;
+
+use super::{AtomicFile, Dump, OutputError};
+
+pub fn header(dimensions: usize) -> &'static str {
+    if dimensions == 2 { "t,x,y,vx,vy,rho,fluid" } else { "t,x,y,z,vx,vy,vz,rho,fluid" }
+}
+
+pub fn write(path: &Path, dump: &Dump) -> Result<(), OutputError> {
+    let cols = 2 * dump.dimensions + 1;
+    let mut text = String::with_capacity(dump.fluids.len() * 16 * (cols + 2));
+    text.push_str(header(dump.dimensions));
+    text.push('\n');
+    let t = dump.time;
+    for (row, fluid) in dump.values.chunks_exact(cols).zip(&dump.fluids) {
+        let _ = write!(text, "{t}");
+        for v in row {
+            let _ = write!(text, ",{v}");
+        }
+        let _ = writeln!(text, ",{fluid}");
+    }
+    let mut file = AtomicFile::create(path)?;
+    file.write_all(text.as_bytes()).map_err(|e| OutputError::new("cannot write", path, e))?;
+    file.commit()
+}

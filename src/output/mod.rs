@@ -1,0 +1,190 @@
+//! Writing results: PNG frames, an animated GIF, CSV particle dumps. Every file is written under
+//! a temporary name and renamed when complete, so an interrupted run never leaves a truncated
+//! file. Encoding runs on its own thread behind a bounded queue ([`OutputThread`]), so the
+//! simulation goes on while frames are compressed and memory stays flat.
+
+mod atomic;
+pub mod csv;
+pub mod gif;
+pub mod png;
+
+use std::path::{Path, PathBuf};
+use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
+use std::thread::JoinHandle;
+
+use crate::render::Image;
+
+pub use atomic::AtomicFile;
+
+/// An I/O failure with the path it concerns.
+#[derive(Debug, thiserror::Error)]
+#[error("{action} {}: {source}", path.display())]
+pub struct OutputError {
+    pub action: &'static str,
+    pub path: PathBuf,
+    #[source]
+    pub source: std::io::Error,
+}
+
+impl OutputError {
+    pub fn new(action: &'static str, path: &Path, source: std::io::Error) -> Self {
+        Self { action, path: path.to_owned(), source }
+    }
+}
+
+/// Where a run's outputs go; `None` skips that output (and the work behind it).
+#[derive(Clone, Debug, Default)]
+pub struct OutputPlan {
+    pub png_dir: Option<PathBuf>,
+    pub gif: Option<PathBuf>,
+    pub csv_dir: Option<PathBuf>,
+}
+
+impl OutputPlan {
+    pub fn wants_images(&self) -> bool {
+        self.png_dir.is_some() || self.gif.is_some()
+    }
+
+    /// Creates the folders and proves they are writable before any simulation time is spent.
+    pub fn prepare(&self) -> Result<(), OutputError> {
+        let gif_dir = self.gif.as_ref().map(|g| match g.parent() {
+            Some(p) if !p.as_os_str().is_empty() => p.to_owned(),
+            _ => PathBuf::from("."),
+        });
+        for dir in [&self.png_dir, &gif_dir, &self.csv_dir].into_iter().flatten() {
+            std::fs::create_dir_all(dir).map_err(|e| OutputError::new("cannot create folder", dir, e))?;
+            let probe = dir.join(".liquidlight-write-test");
+            std::fs::write(&probe, b"").map_err(|e| OutputError::new("cannot write in folder", dir, e))?;
+            let _ = std::fs::remove_file(&probe);
+        }
+        Ok(())
+    }
+}
+
+/// One frame's particle dump, in id order: `columns` floats per particle then its fluid.
+#[derive(Debug)]
+pub struct Dump {
+    pub time: f64,
+    pub dimensions: usize,
+    /// Per particle: position, velocity, density (2·dim + 1 values).
+    pub values: Vec<f32>,
+    pub fluids: Vec<u16>,
+}
+
+enum Job {
+    Frame(u64, Image),
+    Dump(u64, Dump),
+}
+
+/// What the output thread wrote.
+#[derive(Debug, Default, Clone, Copy)]
+pub struct OutputStats {
+    pub pngs: u64,
+    pub gif_frames: u64,
+    pub dumps: u64,
+    /// Seconds the thread spent encoding and writing.
+    pub busy_s: f64,
+}
+
+/// The encoder thread and the queue that feeds it.
+pub struct OutputThread {
+    tx: Option<SyncSender<Job>>,
+    handle: Option<JoinHandle<Result<OutputStats, OutputError>>>,
+}
+
+impl OutputThread {
+    /// Starts the thread; `fps` sets the GIF frame delays, `size` its dimensions.
+    pub fn spawn(plan: OutputPlan, fps: f64, size: (u32, u32)) -> Self {
+        // Two frames in flight: enough to overlap encoding with simulation, little memory.
+        let (tx, rx) = sync_channel(2);
+        let handle = std::thread::Builder::new()
+            .name("liquidlight-output".into())
+            .spawn(move || writer_loop(rx, plan, fps, size))
+            .expect("cannot start the output thread");
+        Self { tx: Some(tx), handle: Some(handle) }
+    }
+
+    pub fn frame(&mut self, index: u64, image: Image) -> Result<(), OutputError> {
+        self.send(Job::Frame(index, image))
+    }
+
+    pub fn dump(&mut self, index: u64, dump: Dump) -> Result<(), OutputError> {
+        self.send(Job::Dump(index, dump))
+    }
+
+    fn send(&mut self, job: Job) -> Result<(), OutputError> {
+        if let Some(Ok(())) = self.tx.as_ref().map(|tx| tx.send(job)) {
+            return Ok(());
+        }
+        // The thread has stopped, which it only does on an error: report that error.
+        drop(self.tx.take());
+        let result = match self.handle.take().map(|h| h.join()) {
+            Some(Ok(result)) => result,
+            Some(Err(panic)) => std::panic::resume_unwind(panic),
+            None => Ok(OutputStats::default()),
+        };
+        Err(result.err().unwrap_or_else(|| {
+            OutputError::new("output thread stopped", Path::new("."), std::io::Error::other("no error reported"))
+        }))
+    }
+
+    /// Waits for everything queued to be written, finalises the GIF, and reports.
+    pub fn finish(mut self) -> Result<OutputStats, OutputError> {
+        drop(self.tx.take());
+        match self.handle.take().map(|h| h.join()) {
+            Some(Ok(result)) => result,
+            Some(Err(panic)) => std::panic::resume_unwind(panic),
+            None => Ok(OutputStats::default()),
+        }
+    }
+}
+
+impl Drop for OutputThread {
+    fn drop(&mut self) {
+        drop(self.tx.take());
+        if let Some(h) = self.handle.take() {
+            let _ = h.join();
+        }
+    }
+}
+
+fn writer_loop(rx: Receiver<Job>, plan: OutputPlan, fps: f64, size: (u32, u32)) -> Result<OutputStats, OutputError> {
+    let mut stats = OutputStats::default();
+    let mut gif = match &plan.gif {
+        Some(path) => Some(gif::GifWriter::create(path, size.0, size.1, fps)?),
+        None => None,
+    };
+    for job in rx {
+        let start = std::time::Instant::now();
+        match job {
+            Job::Frame(index, image) => {
+                if let Some(dir) = &plan.png_dir {
+                    png::write(&dir.join(frame_name(index, "png")), &image)?;
+                    stats.pngs += 1;
+                }
+                if let Some(g) = gif.as_mut() {
+                    g.add_frame(&image)?;
+                    stats.gif_frames += 1;
+                }
+            }
+            Job::Dump(index, dump) => {
+                if let Some(dir) = &plan.csv_dir {
+                    csv::write(&dir.join(frame_name(index, "csv")), &dump)?;
+                    stats.dumps += 1;
+                }
+            }
+        }
+        stats.busy_s += start.elapsed().as_secs_f64();
+    }
+    if let Some(g) = gif {
+        let start = std::time::Instant::now();
+        g.finish()?;
+        stats.busy_s += start.elapsed().as_secs_f64();
+    }
+    Ok(stats)
+}
+
+/// `frame_00042.png`: five digits, more when needed.
+pub fn frame_name(index: u64, ext: &str) -> String {
+    format!("frame_{index:05}.{ext}")
+}

@@ -1,0 +1,128 @@
+//! One render job, scene to files: simulate, take a frame every 1/fps simulated seconds, render
+//! it only if an image output wants it, dump it only if a CSV output wants it, and hand the
+//! results to the output thread.
+
+use std::time::Instant;
+
+use glam::{Vec2, Vec3};
+
+use crate::output::{Dump, OutputError, OutputPlan, OutputStats, OutputThread};
+use crate::render::Renderer;
+use crate::scene::Scene;
+use crate::sim::{ParticleView, Unstable, Vector, World};
+
+/// Receives progress of a run; the CLI draws a bar with it, tests ignore it.
+pub trait Progress {
+    fn start(&self, _steps: u64) {}
+    fn step(&self, _step: u64, _time: f64) {}
+    fn finish(&self) {}
+}
+
+/// Reports nothing.
+pub struct Silent;
+impl Progress for Silent {}
+
+/// What a run did and how long it took.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Summary {
+    pub particles: usize,
+    pub steps: u64,
+    pub frames: u64,
+    pub wall_s: f64,
+    /// Seconds spent stepping the simulation (grid, density, forces, integration).
+    pub simulate_s: f64,
+    /// Seconds spent rendering frames and preparing dumps on the main thread.
+    pub render_s: f64,
+    pub output: OutputStats,
+}
+
+impl Summary {
+    pub fn particle_steps_per_s(&self) -> f64 {
+        self.particles as f64 * self.steps as f64 / self.simulate_s.max(1e-9)
+    }
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    #[error(transparent)]
+    Output(#[from] OutputError),
+    /// The simulation blew up; every frame before it was written and the GIF finalised.
+    #[error("{error}")]
+    Unstable { error: Unstable, summary: Summary },
+}
+
+/// Runs `scene` to the outputs in `plan`.
+pub fn run(scene: &Scene, plan: &OutputPlan, progress: &dyn Progress) -> Result<Summary, RunError> {
+    plan.prepare()?;
+    match scene.dimensions {
+        2 => run_in::<Vec2>(scene, plan, progress),
+        _ => run_in::<Vec3>(scene, plan, progress),
+    }
+}
+
+fn run_in<V: Vector>(scene: &Scene, plan: &OutputPlan, progress: &dyn Progress) -> Result<Summary, RunError> {
+    let start = Instant::now();
+    let mut world = World::<V>::new(scene);
+    let mut renderer = plan.wants_images().then(|| Renderer::new(scene));
+    let mut out = OutputThread::spawn(plan.clone(), scene.render.fps, (scene.render.width, scene.render.height));
+    let (steps, frames) = (scene.steps(), scene.frame_count());
+    let mut summary = Summary { particles: world.len(), ..Summary::default() };
+    let mut next_frame = 0;
+    let mut blowup = None;
+    progress.start(steps);
+    for n in 0..=steps {
+        while next_frame < frames && scene.frame_step(next_frame) <= n {
+            let t0 = Instant::now();
+            world.update_forces();
+            summary.simulate_s += t0.elapsed().as_secs_f64();
+            let t1 = Instant::now();
+            let time = world.time();
+            let view = world.view();
+            if let Some(r) = renderer.as_mut() {
+                out.frame(next_frame, r.render(&view, time))?;
+            }
+            if plan.csv_dir.is_some() {
+                out.dump(next_frame, dump(&view, time))?;
+            }
+            summary.render_s += t1.elapsed().as_secs_f64();
+            next_frame += 1;
+            summary.frames = next_frame;
+        }
+        if n == steps {
+            break;
+        }
+        let t0 = Instant::now();
+        let stepped = world.step();
+        summary.simulate_s += t0.elapsed().as_secs_f64();
+        summary.steps = world.step_index();
+        progress.step(summary.steps, world.time());
+        if let Err(e) = stepped {
+            blowup = Some(e);
+            break;
+        }
+    }
+    progress.finish();
+    summary.output = out.finish()?;
+    summary.wall_s = start.elapsed().as_secs_f64();
+    match blowup {
+        None => Ok(summary),
+        Some(error) => Err(RunError::Unstable { error, summary }),
+    }
+}
+
+/// Positions, velocities and densities in id order.
+fn dump<V: Vector>(view: &ParticleView<'_, V>, time: f64) -> Dump {
+    let dim = V::DIM;
+    let cols = 2 * dim + 1;
+    let mut values = vec![0.0f32; view.len() * cols];
+    let mut fluids = vec![0u16; view.len()];
+    for i in 0..view.len() {
+        let id = view.ids[i] as usize;
+        let row = &mut values[id * cols..(id + 1) * cols];
+        row[..dim].copy_from_slice(&view.positions[i].to_xyz()[..dim]);
+        row[dim..2 * dim].copy_from_slice(&view.velocity(i).to_xyz()[..dim]);
+        row[2 * dim] = view.densities[i];
+        fluids[id] = view.fluids[i];
+    }
+    Dump { time, dimensions: dim, values, fluids }
+}

@@ -1,0 +1,107 @@
+//! Particle colours (thesis §3.6.3): HSV hue from density, blue-to-white from speed, fixed,
+//! per-fluid and random colours.
+
+use palette::{FromColor, Hsv, Srgb};
+use rand::{Rng, SeedableRng};
+use rand_pcg::Pcg64Mcg;
+
+use crate::scene::{ColourMode, Rgb, Scene};
+use crate::sim::{ParticleView, Vector};
+
+/// A colour mode resolved against the scene: everything but the particle's own state.
+#[derive(Clone, Debug)]
+pub enum ColourMap {
+    /// Hue = (ρ − lo)/(hi − lo) clamped to [0, 1] (a full turn of the hue circle), s = v = 1.
+    Density {
+        lo: f32,
+        inv_range: f32,
+    },
+    /// r = g = |v|/vmax clamped, b = 1.
+    Velocity {
+        inv_vmax: f32,
+    },
+    Fixed(Rgb),
+    /// Indexed by fluid.
+    PerFluid(Vec<Rgb>),
+    /// Indexed by particle id; drawn once from the scene seed.
+    PerParticle(Vec<Rgb>),
+}
+
+impl ColourMap {
+    pub fn new(scene: &Scene) -> Self {
+        let r = &scene.render;
+        match r.colour {
+            ColourMode::Density => {
+                let [lo, hi] = r.density_range;
+                ColourMap::Density { lo, inv_range: 1.0 / (hi - lo) }
+            }
+            ColourMode::Velocity => ColourMap::Velocity { inv_vmax: 1.0 / r.vmax },
+            ColourMode::Fixed => ColourMap::Fixed(r.fixed_colour),
+            ColourMode::Fluid => ColourMap::PerFluid(scene.fluids.iter().map(|f| f.colour).collect()),
+            ColourMode::Random => ColourMap::PerParticle(random_colours(scene.seed, scene.particle_count() as usize)),
+            ColourMode::Black => ColourMap::Fixed([0, 0, 0]),
+            ColourMode::Red => ColourMap::Fixed([255, 0, 0]),
+            ColourMode::Green => ColourMap::Fixed([0, 255, 0]),
+            ColourMode::Blue => ColourMap::Fixed([0, 0, 255]),
+        }
+    }
+
+    /// Whether the map reads velocities (so nothing else need compute them).
+    pub fn needs_velocity(&self) -> bool {
+        matches!(self, ColourMap::Velocity { .. })
+    }
+
+    /// Colour of the particle in slot `i` of the view.
+    #[inline]
+    pub fn colour<V: Vector>(&self, view: &ParticleView<'_, V>, i: usize) -> Rgb {
+        match self {
+            ColourMap::Density { lo, inv_range } => hue(((view.densities[i] - lo) * inv_range).clamp(0.0, 1.0)),
+            ColourMap::Velocity { inv_vmax } => {
+                let s = (view.velocity(i).length() * inv_vmax).clamp(0.0, 1.0);
+                let c = unit_to_u8(s);
+                [c, c, 255]
+            }
+            ColourMap::Fixed(c) => *c,
+            ColourMap::PerFluid(c) => c[view.fluids[i] as usize],
+            ColourMap::PerParticle(c) => c[view.ids[i] as usize],
+        }
+    }
+}
+
+/// Fully saturated, full-value colour at hue `t` turns (0 and 1 are red).
+pub fn hue(t: f32) -> Rgb {
+    let c: Srgb<f32> = Srgb::from_color(Hsv::new(t * 360.0, 1.0, 1.0));
+    [unit_to_u8(c.red), unit_to_u8(c.green), unit_to_u8(c.blue)]
+}
+
+#[inline]
+fn unit_to_u8(x: f32) -> u8 {
+    (x.clamp(0.0, 1.0) * 255.0).round() as u8
+}
+
+/// Vivid random colours (any hue, saturation 0.6 to 1, value 0.8 to 1), one per particle id.
+fn random_colours(seed: u64, n: usize) -> Vec<Rgb> {
+    let mut rng = Pcg64Mcg::seed_from_u64(seed ^ 0xC0_10_55);
+    (0..n)
+        .map(|_| {
+            let h: f32 = rng.random();
+            let s: f32 = 0.6 + 0.4 * rng.random::<f32>();
+            let v: f32 = 0.8 + 0.2 * rng.random::<f32>();
+            let c: Srgb<f32> = Srgb::from_color(Hsv::new(h * 360.0, s, v));
+            [unit_to_u8(c.red), unit_to_u8(c.green), unit_to_u8(c.blue)]
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hue_ramp_endpoints() {
+        assert_eq!(hue(0.0), [255, 0, 0]);
+        assert_eq!(hue(1.0 / 3.0), [0, 255, 0]);
+        assert_eq!(hue(2.0 / 3.0), [0, 0, 255]);
+        assert_eq!(hue(1.0), [255, 0, 0]);
+    }
+}

@@ -1,0 +1,163 @@
+//! The software rasteriser: particles projected by the [`camera`], coloured by a
+//! [`colour::ColourMap`], splatted as anti-aliased discs (depth-sorted in 3D), over the tank
+//! outline drawn with tiny-skia.
+
+pub mod camera;
+pub mod colour;
+pub mod splat;
+
+use tiny_skia::{Color, Paint, PathBuilder, Pixmap, Stroke, Transform};
+
+use camera::Camera;
+use colour::ColourMap;
+use splat::{Disc, Splatter};
+
+use crate::scene::{Rgb, Scene};
+use crate::sim::{ParticleView, Vector};
+
+/// An RGB8 image, row-major, top row first.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Image {
+    pub width: u32,
+    pub height: u32,
+    pub rgb: Vec<u8>,
+}
+
+/// Renders frames of one scene.
+#[derive(Debug)]
+pub struct Renderer {
+    camera: Camera,
+    colours: ColourMap,
+    width: u32,
+    height: u32,
+    background: Rgb,
+    outline: Option<Rgb>,
+    radius: f32,
+    depth_shading: f32,
+    three_d: bool,
+    gravity_rotation: f32,
+    box_min: [f32; 3],
+    box_max: [f32; 3],
+    barriers: Vec<(f32, Option<f64>)>,
+    splatter: Splatter,
+    discs: Vec<Disc>,
+    order: Vec<(f32, u32, u32)>,
+}
+
+impl Renderer {
+    pub fn new(scene: &Scene) -> Self {
+        let r = &scene.render;
+        Self {
+            camera: Camera::new(scene),
+            colours: ColourMap::new(scene),
+            width: r.width,
+            height: r.height,
+            background: r.background,
+            outline: r.box_outline,
+            radius: r.particle_diameter * 0.5,
+            depth_shading: r.depth_shading,
+            three_d: scene.dimensions == 3,
+            gravity_rotation: scene.world.gravity_rotation,
+            box_min: scene.world.box_min,
+            box_max: scene.world.box_max,
+            barriers: scene.barriers.iter().map(|b| (b.x, b.release_at)).collect(),
+            splatter: Splatter::default(),
+            discs: Vec::new(),
+            order: Vec::new(),
+        }
+    }
+
+    /// Whether rendering reads particle velocities.
+    pub fn needs_velocity(&self) -> bool {
+        self.colours.needs_velocity()
+    }
+
+    /// Draws the particles of `view` at simulated time `t`.
+    pub fn render<V: Vector>(&mut self, view: &ParticleView<'_, V>, t: f64) -> Image {
+        let camera = self.camera.rolled((f64::from(self.gravity_rotation) * t) as f32);
+        let (w, h) = (self.width, self.height);
+        let mut pixmap = Pixmap::new(w, h).expect("image size validated by the scene");
+        let [br, bg, bb] = self.background;
+        pixmap.fill(Color::from_rgba8(br, bg, bb, 255));
+        if let Some(colour) = self.outline {
+            self.draw_outline(&mut pixmap, &camera, colour, t);
+        }
+
+        // Paint order: id order in 2D (independent of the grid's internal order); far to near
+        // in 3D, ties broken by id, a total order so any sort gives the same sequence.
+        self.order.clear();
+        for i in 0..view.len() {
+            let depth = if self.three_d {
+                camera.project(view.positions[i].to_xyz()).map_or(f32::NAN, |p| p.depth)
+            } else {
+                0.0
+            };
+            self.order.push((depth, view.ids[i], i as u32));
+        }
+        if self.three_d {
+            self.order.sort_unstable_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+        } else {
+            self.order.sort_unstable_by_key(|&(_, id, _)| id);
+        }
+        let (d0, d1) = camera.depth_range();
+        let shade_per_depth = if self.three_d { self.depth_shading / (d1 - d0) } else { 0.0 };
+        self.discs.clear();
+        for &(depth, _, i) in &self.order {
+            let i = i as usize;
+            let Some(p) = camera.project(view.positions[i].to_xyz()) else { continue };
+            let mut rgb = self.colours.colour(view, i);
+            if shade_per_depth > 0.0 {
+                let k = 1.0 - ((depth - d0) * shade_per_depth).clamp(0.0, 1.0);
+                rgb = rgb.map(|c| (f32::from(c) * k).round() as u8);
+            }
+            self.discs.push(Disc { x: p.x, y: p.y, radius: self.radius * p.scale, rgb });
+        }
+        self.splatter.paint(pixmap.data_mut(), w as usize, h as usize, &self.discs);
+        let rgb = pixmap.data().chunks_exact(4).flat_map(|p| [p[0], p[1], p[2]]).collect();
+        Image { width: w, height: h, rgb }
+    }
+
+    /// The tank's edges and the barriers still standing at `t`.
+    fn draw_outline(&self, pixmap: &mut Pixmap, camera: &Camera, colour: Rgb, t: f64) {
+        let (lo, hi) = (self.box_min, self.box_max);
+        let mut segments: Vec<([f32; 3], [f32; 3])> = Vec::new();
+        let corner = |bits: usize| [0, 1, 2].map(|a| if bits >> a & 1 == 1 { hi[a] } else { lo[a] });
+        let axes = if self.three_d { 3 } else { 2 };
+        for bits in 0..(1usize << axes) {
+            for a in 0..axes {
+                if bits >> a & 1 == 0 {
+                    segments.push((corner(bits), corner(bits | 1 << a)));
+                }
+            }
+        }
+        for &(x, release) in &self.barriers {
+            if release.is_none_or(|r| t < r) {
+                if self.three_d {
+                    for (y0, z0, y1, z1) in [
+                        (lo[1], lo[2], hi[1], lo[2]),
+                        (hi[1], lo[2], hi[1], hi[2]),
+                        (hi[1], hi[2], lo[1], hi[2]),
+                        (lo[1], hi[2], lo[1], lo[2]),
+                    ] {
+                        segments.push(([x, y0, z0], [x, y1, z1]));
+                    }
+                } else {
+                    segments.push(([x, lo[1], 0.0], [x, hi[1], 0.0]));
+                }
+            }
+        }
+        let mut path = PathBuilder::new();
+        for (a, b) in segments {
+            if let (Some(p), Some(q)) = (camera.project(a), camera.project(b)) {
+                path.move_to(p.x, p.y);
+                path.line_to(q.x, q.y);
+            }
+        }
+        let Some(path) = path.finish() else { return };
+        let mut paint = Paint::default();
+        paint.set_color_rgba8(colour[0], colour[1], colour[2], 255);
+        paint.anti_alias = true;
+        let stroke = Stroke { width: 1.5, ..Stroke::default() };
+        pixmap.stroke_path(&path, &paint, &stroke, Transform::identity(), None);
+    }
+}

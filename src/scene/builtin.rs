@@ -1,0 +1,28 @@
+//! The scenes shipped in `scenes/`, embedded in the binary so that `liquidlight render` works
+//! with no file at hand and `liquidlight render dam_break_2d` works from any folder. A test
+//! checks that this list and the folder agree.
+
+/// A scene compiled into the binary.
+#[derive(Debug)]
+pub struct Builtin {
+    /// File stem in `scenes/`.
+    pub name: &'static str,
+    pub text: &'static str,
+}
+
+macro_rules! builtin_scenes {
+    ($($name:literal),* $(,)?) => {
+        &[$(Builtin { name: $name, text: include_str!(concat!("../../scenes/", $name, ".toml")) }),*]
+    };
+}
+
+pub const BUILTIN: &[Builtin] = builtin_scenes!["dam_break_2d", "falling_block_3d", "rotating_tank_2d"];
+
+/// What `liquidlight render` renders without a scene argument: the thesis dam break.
+pub const DEFAULT_SCENE: &str = "dam_break_2d";
+
+pub fn builtin(name: &str) -> Option<&'static Builtin> {
+    let stem = name.strip_suffix(".toml").unwrap_or(name);
+    let stem = stem.strip_prefix("scenes/").unwrap_or(stem);
+    BUILTIN.iter().find(|b| b.name == stem)
+}

@@ -1,0 +1,335 @@
+//! Scenes: TOML files parsed (serde, unknown keys refused), validated into plain typed values,
+//! with every error located in the file (line, column, key). The rest of the crate only sees a
+//! valid [`Scene`].
+
+mod builtin;
+mod locate;
+pub mod reference;
+mod schema;
+mod validate;
+
+use std::fmt;
+use std::path::Path;
+
+pub use builtin::{BUILTIN, Builtin, DEFAULT_SCENE, builtin};
+pub use schema::{ColourMode, Placement, Projection};
+
+/// sRGB colour, 8 bits per channel.
+pub type Rgb = [u8; 3];
+
+/// Largest particle count a scene may ask for; about 150 bytes each must fit in memory.
+pub const MAX_PARTICLES: u64 = 50_000_000;
+
+/// A validated scene. Vectors are stored as 3 components with z = 0 in 2D.
+#[derive(Clone, Debug)]
+pub struct Scene {
+    pub name: String,
+    /// Where it came from: a file path or `builtin:NAME`; prefixed to error messages.
+    pub origin: String,
+    pub dimensions: usize,
+    pub seed: u64,
+    pub time: TimeSettings,
+    pub world: WorldSettings,
+    pub fluids: Vec<Fluid>,
+    pub blocks: Vec<Block>,
+    pub barriers: Vec<Barrier>,
+    pub render: RenderSettings,
+}
+
+#[derive(Clone, Debug)]
+pub struct TimeSettings {
+    pub dt: f32,
+    pub duration: f64,
+}
+
+#[derive(Clone, Debug)]
+pub struct WorldSettings {
+    pub gravity: [f32; 3],
+    pub box_min: [f32; 3],
+    pub box_max: [f32; 3],
+    pub wall_damping: f32,
+    pub grid_cell_factor: f32,
+    /// rad/s about the view axis.
+    pub gravity_rotation: f32,
+}
+
+#[derive(Clone, Debug)]
+pub struct Fluid {
+    pub name: String,
+    pub h: f32,
+    pub rest_density: f32,
+    pub stiffness: f32,
+    pub viscosity: f32,
+    pub particle_mass: f32,
+    pub colour: Rgb,
+}
+
+#[derive(Clone, Debug)]
+pub struct Block {
+    /// Index into `Scene::fluids`.
+    pub fluid: usize,
+    pub min: [f32; 3],
+    pub max: [f32; 3],
+    pub fill: Fill,
+    pub placement: Placement,
+    pub velocity: [f32; 3],
+}
+
+/// How many particles a block holds: a count, or a spacing the count follows from.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Fill {
+    Count(u64),
+    Spacing(f32),
+}
+
+#[derive(Clone, Debug)]
+pub struct Barrier {
+    pub x: f32,
+    /// Simulated seconds; `None`: never released.
+    pub release_at: Option<f64>,
+}
+
+#[derive(Clone, Debug)]
+pub struct RenderSettings {
+    pub width: u32,
+    pub height: u32,
+    pub fps: f64,
+    pub colour: ColourMode,
+    pub fixed_colour: Rgb,
+    pub density_range: [f32; 2],
+    pub vmax: f32,
+    pub particle_diameter: f32,
+    pub background: Rgb,
+    pub box_outline: Option<Rgb>,
+    pub zoom: f32,
+    pub projection: Projection,
+    /// Degrees.
+    pub yaw: f32,
+    /// Degrees.
+    pub pitch: f32,
+    /// Degrees, vertical.
+    pub fov: f32,
+    pub depth_shading: f32,
+}
+
+impl RenderSettings {
+    /// Unit vector from the scene centre toward the camera: +z in 2D; in 3D from yaw and pitch
+    /// (yaw 0, pitch 0 puts the camera on +z looking along −z). Gravity rotation turns about it.
+    pub fn view_axis(&self, dim: usize) -> [f32; 3] {
+        if dim == 2 {
+            return [0.0, 0.0, 1.0];
+        }
+        let (yaw, pitch) = (self.yaw.to_radians(), self.pitch.to_radians());
+        [pitch.cos() * yaw.sin(), pitch.sin(), pitch.cos() * yaw.cos()]
+    }
+}
+
+/// The regular arrangement of a lattice block: `n` points per axis at `spacing`, starting at
+/// `first` (the centre of the first cell), filled x fastest, then z, then y, so that a partial
+/// last layer lies on top.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Lattice {
+    pub n: [u64; 3],
+    pub spacing: [f32; 3],
+    pub first: [f32; 3],
+    pub count: u64,
+}
+
+impl Block {
+    /// Side lengths and volume (area in 2D).
+    fn extent(&self, dim: usize) -> ([f64; 3], f64) {
+        let mut l = [0.0; 3];
+        for a in 0..dim {
+            l[a] = f64::from(self.max[a]) - f64::from(self.min[a]);
+        }
+        (l, l[..dim].iter().product())
+    }
+
+    /// Lattice layout of this block (also used for the mean spacing of a random block).
+    pub fn lattice(&self, dim: usize) -> Lattice {
+        let (l, volume) = self.extent(dim);
+        let mut n = [1u64; 3];
+        let mut spacing = [0.0f32; 3];
+        let mut first = [0.0f32; 3];
+        let count;
+        match self.fill {
+            Fill::Spacing(dx) => {
+                let dx = f64::from(dx);
+                for a in 0..dim {
+                    n[a] = ((l[a] / dx + 1e-3).floor() as u64).max(1);
+                    spacing[a] = dx as f32;
+                    let offset = (l[a] - n[a] as f64 * dx) / 2.0;
+                    first[a] = (f64::from(self.min[a]) + offset + dx / 2.0) as f32;
+                }
+                count = n[..dim].iter().product();
+            }
+            Fill::Count(c) => {
+                let dx0 = (volume / c as f64).powf(1.0 / dim as f64);
+                for a in 0..dim {
+                    n[a] = ((l[a] / dx0).round() as u64).max(1);
+                }
+                while n[..dim].iter().product::<u64>() < c {
+                    let a =
+                        (0..dim).max_by(|&a, &b| (l[a] / n[a] as f64).total_cmp(&(l[b] / n[b] as f64))).unwrap_or(0);
+                    n[a] += 1;
+                }
+                for a in 0..dim {
+                    let s = l[a] / n[a] as f64;
+                    spacing[a] = s as f32;
+                    first[a] = (f64::from(self.min[a]) + s / 2.0) as f32;
+                }
+                count = c;
+            }
+        }
+        Lattice { n, spacing, first, count }
+    }
+
+    /// Number of particles the block will hold.
+    pub fn particle_count(&self, dim: usize) -> u64 {
+        match (self.placement, self.fill) {
+            (_, Fill::Count(c)) => c,
+            (Placement::Lattice, Fill::Spacing(_)) => self.lattice(dim).count,
+            (Placement::Random, Fill::Spacing(dx)) => {
+                let (_, volume) = self.extent(dim);
+                ((volume / f64::from(dx).powi(dim as i32)).round() as u64).max(1)
+            }
+        }
+    }
+
+    /// Mean distance between neighbouring particles.
+    pub fn mean_spacing(&self, dim: usize) -> f32 {
+        let (_, volume) = self.extent(dim);
+        (volume / self.particle_count(dim) as f64).powf(1.0 / dim as f64) as f32
+    }
+}
+
+impl Scene {
+    /// Reads and validates a scene file.
+    pub fn load(path: &Path) -> Result<Scene, SceneError> {
+        let origin = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| SceneError::Read { path: origin.clone(), source })?;
+        Self::parse(&text, &origin)
+    }
+
+    /// Validates scene text; `origin` names it in errors.
+    pub fn parse(text: &str, origin: &str) -> Result<Scene, SceneError> {
+        validate::parse(text, origin)
+    }
+
+    /// A path to a file, or the name of a built-in scene (`dam_break_2d`).
+    pub fn load_path_or_builtin(arg: &str) -> Result<Scene, SceneError> {
+        let path = Path::new(arg);
+        if !path.exists()
+            && let Some(b) = builtin(arg)
+        {
+            return Self::parse(b.text, &format!("builtin:{}", b.name));
+        }
+        Self::load(path)
+    }
+
+    pub fn particle_count(&self) -> u64 {
+        self.blocks.iter().map(|b| b.particle_count(self.dimensions)).sum()
+    }
+
+    /// Number of steps: duration / dt, rounded, at least 1.
+    pub fn steps(&self) -> u64 {
+        ((self.time.duration / f64::from(self.time.dt)).round() as u64).max(1)
+    }
+
+    /// Number of frames: one at t = 0 and one every 1/fps up to the duration.
+    pub fn frame_count(&self) -> u64 {
+        (self.time.duration * self.render.fps + 1e-6).floor() as u64 + 1
+    }
+
+    /// The step whose state frame `k` shows: the one nearest to t = k/fps.
+    pub fn frame_step(&self, k: u64) -> u64 {
+        let t = k as f64 / self.render.fps;
+        ((t / f64::from(self.time.dt)).round() as u64).min(self.steps())
+    }
+
+    /// Overrides the duration (from `--duration`).
+    pub fn set_duration(&mut self, seconds: f64) -> Result<(), String> {
+        if !(seconds.is_finite() && seconds > 0.0) {
+            return Err(format!("duration must be a positive number of seconds, got {seconds}"));
+        }
+        if seconds / f64::from(self.time.dt) > validate::MAX_STEPS as f64 {
+            return Err(format!("duration {seconds} s needs more than {} steps", validate::MAX_STEPS));
+        }
+        self.time.duration = seconds;
+        Ok(())
+    }
+
+    /// Overrides the image size (from `--size`).
+    pub fn set_size(&mut self, width: u32, height: u32) -> Result<(), String> {
+        for (name, v) in [("width", width), ("height", height)] {
+            if !(validate::IMAGE_SIDE.0..=validate::IMAGE_SIDE.1).contains(&v) {
+                return Err(format!(
+                    "image {name} must be {} to {} pixels, got {v}",
+                    validate::IMAGE_SIDE.0,
+                    validate::IMAGE_SIDE.1
+                ));
+            }
+        }
+        self.render.width = width;
+        self.render.height = height;
+        Ok(())
+    }
+}
+
+/// One problem found in a scene, with where it is.
+#[derive(Clone, Debug)]
+pub struct Diagnostic {
+    /// The key, e.g. "[[block]] #2 `min`", when one is known.
+    pub key: Option<String>,
+    pub line: Option<usize>,
+    pub column: Option<usize>,
+    pub message: String,
+    /// The source line with a caret under the offending span.
+    pub snippet: Option<String>,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum SceneError {
+    #[error("cannot read scene file {path}: {source}")]
+    Read { path: String, source: std::io::Error },
+    #[error("{}", DiagnosticList(.origin, .diagnostics))]
+    Invalid { origin: String, diagnostics: Vec<Diagnostic> },
+}
+
+impl SceneError {
+    pub fn diagnostics(&self) -> &[Diagnostic] {
+        match self {
+            SceneError::Invalid { diagnostics, .. } => diagnostics,
+            SceneError::Read { .. } => &[],
+        }
+    }
+}
+
+struct DiagnosticList<'a>(&'a String, &'a Vec<Diagnostic>);
+
+impl fmt::Display for DiagnosticList<'_> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let (origin, diags) = (self.0, self.1);
+        if diags.len() > 1 {
+            writeln!(f, "{} problems in scene {origin}:", diags.len())?;
+        }
+        for (i, d) in diags.iter().enumerate() {
+            if i > 0 {
+                writeln!(f)?;
+            }
+            write!(f, "{origin}")?;
+            if let (Some(l), Some(c)) = (d.line, d.column) {
+                write!(f, ":{l}:{c}")?;
+            }
+            write!(f, ": ")?;
+            if let Some(k) = &d.key {
+                write!(f, "{k}: ")?;
+            }
+            write!(f, "{}", d.message)?;
+            if let Some(s) = &d.snippet {
+                write!(f, "\n{s}")?;
+            }
+        }
+        Ok(())
+    }
+}

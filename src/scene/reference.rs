@@ -1,0 +1,150 @@
+//! Every scene key with its type, default and unit: the one source for `liquidlight keys` and for
+//! the scene reference in README.md (a test keeps the two equal and checks that the parser
+//! accepts exactly these keys).
+
+/// One documented scene key.
+#[derive(Debug)]
+pub struct KeyDoc {
+    /// `""` for top-level keys, else the table (`time`, `world`, …); `fluid`, `block` and
+    /// `barrier` are arrays of tables.
+    pub table: &'static str,
+    pub key: &'static str,
+    pub kind: &'static str,
+    pub default: &'static str,
+    pub doc: &'static str,
+}
+
+const fn k(
+    table: &'static str,
+    key: &'static str,
+    kind: &'static str,
+    default: &'static str,
+    doc: &'static str,
+) -> KeyDoc {
+    KeyDoc { table, key, kind, default, doc }
+}
+
+pub const KEYS: &[KeyDoc] = &[
+    k("", "name", "string", "file name", "Title shown by `liquidlight scenes` and `check`."),
+    k(
+        "",
+        "dimensions",
+        "2 or 3",
+        "required",
+        "2: true 2D (2-vectors); 3: 3D. Every vector in the file has this many components.",
+    ),
+    k("", "seed", "integer ≥ 0", "1", "Seeds random placement and random colours; same seed, same bits."),
+    k("time", "dt", "s, > 0", "required", "Time step."),
+    k("time", "duration", "s, > 0", "required", "Simulated time; `--duration` overrides it."),
+    k("world", "gravity", "m/s², vector", "[0, -9.81(, 0)]", "Gravity, added directly to the acceleration."),
+    k("world", "box_min", "m, vector", "required", "Lower corner of the tank (walls)."),
+    k("world", "box_max", "m, vector", "required", "Upper corner of the tank; each component > `box_min`'s."),
+    k("world", "wall_damping", "0 to 1", "1", "α: the velocity is multiplied by it at each wall hit (thesis §2.2.6)."),
+    k(
+        "world",
+        "grid_cell_factor",
+        "0.5 to 16",
+        "1",
+        "Neighbour-grid cell side in units of h. 1 is fastest; the thesis used 2 and 4.",
+    ),
+    k(
+        "world",
+        "gravity_rotation",
+        "rad/s",
+        "0",
+        "Gravity turns about the view axis at this rate and the camera turns with it, so the tank appears to rotate.",
+    ),
+    k("fluid", "name", "string", "\"fluid\"", "Name that `[[block]] fluid` refers to; unique."),
+    k("fluid", "h", "m, > 0", "required", "Kernel support radius; all fluids of a scene share it."),
+    k("fluid", "rest_density", "kg/m^d, > 0", "required", "ρ0 in p = k(ρ − ρ0)."),
+    k("fluid", "stiffness", "≥ 0", "required", "k in p = k(ρ − ρ0); √k is the sound speed."),
+    k("fluid", "viscosity", "≥ 0", "0", "μ, dynamic viscosity (Müller 2003 viscosity force)."),
+    k("fluid", "particle_mass", "kg, > 0", "required", "Mass of each particle of this fluid."),
+    k(
+        "fluid",
+        "colour",
+        "colour",
+        "\"#3070ff\"",
+        "Used by `colour = \"fluid\"` (and `\"fixed\"` for the first fluid). Colours are `#rrggbb`, `#rgb` or a CSS name.",
+    ),
+    k(
+        "block",
+        "fluid",
+        "string",
+        "the only fluid",
+        "Which `[[fluid]]` fills the block; required when there are several.",
+    ),
+    k("block", "min", "m, vector", "required", "Lower corner; the block must lie inside the box."),
+    k("block", "max", "m, vector", "required", "Upper corner."),
+    k("block", "count", "integer ≥ 1", "—", "Number of particles; give `count` or `spacing`, not both."),
+    k("block", "spacing", "m, > 0", "—", "Particle spacing; the count follows from the block size."),
+    k(
+        "block",
+        "placement",
+        "\"lattice\" | \"random\"",
+        "\"lattice\"",
+        "A lattice starts near equilibrium; random is the thesis' seeded uniform fill.",
+    ),
+    k("block", "velocity", "m/s, vector", "zero", "Initial velocity of the block's particles."),
+    k("barrier", "x", "m", "required", "A wall at this x, strictly inside the box, that holds the fluid on each side."),
+    k("barrier", "release_at", "s, ≥ 0", "never", "Simulated time at which the barrier disappears."),
+    k("render", "width", "px, 16 to 8192", "512", "Image width; `--size WxH` overrides."),
+    k("render", "height", "px, 16 to 8192", "512", "Image height."),
+    k(
+        "render",
+        "fps",
+        "frames per simulated s",
+        "30",
+        "Frames are taken every 1/fps s from t = 0; at most one per step.",
+    ),
+    k(
+        "render",
+        "colour",
+        "mode",
+        "\"fluid\"",
+        "`density`, `velocity`, `fixed`, `random`, `fluid`, `black`, `red`, `green` or `blue`.",
+    ),
+    k("render", "fixed_colour", "colour", "first fluid's colour", "Colour of `colour = \"fixed\"`."),
+    k("render", "density_range", "[min, max]", "[0, 2·ρ0]", "Density mapped to hue 0 to 1 (HSV, s = v = 1), clamped."),
+    k("render", "vmax", "m/s, > 0", "√(2·|g|·box height)", "Speed drawn white in `velocity` colouring; blue at rest."),
+    k("render", "particle_diameter", "m, > 0", "first block's spacing", "Disc (2D) or sphere (3D) diameter."),
+    k("render", "background", "colour", "\"#000000\"", "Background colour."),
+    k(
+        "render",
+        "box_outline",
+        "colour or \"none\"",
+        "\"none\"",
+        "Draws the tank walls (and active barriers) in this colour.",
+    ),
+    k("render", "zoom", "> 0", "1", "Magnification; 1 fits the whole box (2D) or its bounding sphere (3D)."),
+    k("render", "projection", "\"orthographic\" | \"perspective\"", "\"orthographic\"", "3D only."),
+    k("render", "yaw", "degrees", "30", "3D only: camera orbit about the vertical axis; 0 looks along −z."),
+    k("render", "pitch", "degrees, −90 to 90", "20", "3D only: camera elevation; positive looks down."),
+    k("render", "fov", "degrees, 1 to 170", "40", "3D only: vertical field of view of the perspective camera."),
+    k(
+        "render",
+        "depth_shading",
+        "0 to 1",
+        "0.4",
+        "3D only: brightness lost from the nearest to the farthest particle, a depth cue.",
+    ),
+];
+
+/// The reference as a Markdown table, one section per table.
+pub fn markdown() -> String {
+    let mut out = String::new();
+    let mut current = None;
+    for key in KEYS {
+        if current != Some(key.table) {
+            current = Some(key.table);
+            let title = match key.table {
+                "" => "top level".to_owned(),
+                t @ ("fluid" | "block" | "barrier") => format!("`[[{t}]]` (repeatable)"),
+                t => format!("`[{t}]`"),
+            };
+            out.push_str(&format!("\n#### {title}\n\n| key | type / unit | default | meaning |\n|---|---|---|---|\n"));
+        }
+        out.push_str(&format!("| `{}` | {} | {} | {} |\n", key.key, key.kind, key.default, key.doc));
+    }
+    out
+}

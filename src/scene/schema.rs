@@ -1,0 +1,131 @@
+//! The scene file as written: serde structures that mirror the TOML, reject unknown keys and
+//! wrong types, and leave every range and consistency check to `validate`. Each key's meaning,
+//! unit and default live in `reference::KEYS`, which the README's scene reference is made from.
+
+use serde::Deserialize;
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawScene {
+    pub name: Option<String>,
+    pub dimensions: i64,
+    pub seed: Option<u64>,
+    pub time: RawTime,
+    pub world: RawWorld,
+    #[serde(default)]
+    pub fluid: Vec<RawFluid>,
+    #[serde(default)]
+    pub block: Vec<RawBlock>,
+    #[serde(default)]
+    pub barrier: Vec<RawBarrier>,
+    #[serde(default)]
+    pub render: RawRender,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawTime {
+    pub dt: f64,
+    pub duration: f64,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawWorld {
+    pub gravity: Option<Vec<f64>>,
+    pub box_min: Vec<f64>,
+    pub box_max: Vec<f64>,
+    pub wall_damping: Option<f64>,
+    pub grid_cell_factor: Option<f64>,
+    pub gravity_rotation: Option<f64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawFluid {
+    pub name: Option<String>,
+    pub h: f64,
+    pub rest_density: f64,
+    pub stiffness: f64,
+    pub viscosity: Option<f64>,
+    pub particle_mass: f64,
+    pub colour: Option<String>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawBlock {
+    pub fluid: Option<String>,
+    pub min: Vec<f64>,
+    pub max: Vec<f64>,
+    pub count: Option<i64>,
+    pub spacing: Option<f64>,
+    pub placement: Option<Placement>,
+    pub velocity: Option<Vec<f64>>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawBarrier {
+    pub x: f64,
+    pub release_at: Option<f64>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawRender {
+    pub width: Option<i64>,
+    pub height: Option<i64>,
+    pub fps: Option<f64>,
+    pub colour: Option<ColourMode>,
+    pub fixed_colour: Option<String>,
+    pub density_range: Option<Vec<f64>>,
+    pub vmax: Option<f64>,
+    pub particle_diameter: Option<f64>,
+    pub background: Option<String>,
+    pub box_outline: Option<String>,
+    pub zoom: Option<f64>,
+    pub projection: Option<Projection>,
+    pub yaw: Option<f64>,
+    pub pitch: Option<f64>,
+    pub fov: Option<f64>,
+    pub depth_shading: Option<f64>,
+}
+
+/// How particles are laid out in a block.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Placement {
+    /// A regular grid: starts near equilibrium.
+    Lattice,
+    /// Uniformly random, seeded (the thesis' "liquid cube").
+    Random,
+}
+
+/// How particles are coloured (thesis §3.6.3).
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum ColourMode {
+    /// HSV hue from density over `density_range`.
+    Density,
+    /// Blue at rest to white at `vmax`.
+    Velocity,
+    /// Every particle in `fixed_colour` (default: the first fluid's colour).
+    Fixed,
+    /// One random colour per particle, fixed at the start.
+    Random,
+    /// Each particle in its fluid's colour.
+    Fluid,
+    Black,
+    Red,
+    Green,
+    Blue,
+}
+
+/// 3D camera projection.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Projection {
+    Orthographic,
+    Perspective,
+}

@@ -1,0 +1,516 @@
+//! From TOML text to a valid [`Scene`]: syntax and type errors from the parser, then every range
+//! and consistency check, all collected (not just the first) and located in the text.
+
+use std::ops::Range;
+
+use toml::Spanned;
+use toml::de::DeTable;
+
+use super::locate::{KeyPath, line_col, path_at, span_of};
+use super::schema::{Placement, Projection, RawRender, RawScene};
+use super::{
+    Barrier, Block, ColourMode, Diagnostic, Fill, Fluid, MAX_PARTICLES, RenderSettings, Rgb, Scene, SceneError,
+    TimeSettings, WorldSettings,
+};
+
+pub const MAX_STEPS: u64 = 1_000_000_000;
+pub const IMAGE_SIDE: (u32, u32) = (16, 8192);
+/// Bytes of simulation state per particle, for the memory estimate in errors.
+const BYTES_PER_PARTICLE_ESTIMATE: u64 = 150;
+
+pub fn parse(text: &str, origin: &str) -> Result<Scene, SceneError> {
+    let doc = DeTable::parse(text).map_err(|e| toml_error(text, None, origin, &e))?;
+    let raw: RawScene = toml::from_str(text).map_err(|e| toml_error(text, Some(&doc), origin, &e))?;
+    let mut checker = Checker::default();
+    let scene = checker.scene(raw, origin);
+    if checker.problems.is_empty() {
+        Ok(scene)
+    } else {
+        let diagnostics = checker
+            .problems
+            .into_iter()
+            .map(|(path, message)| {
+                let span = span_of(&doc, &path).or_else(|| span_of(&doc, &path.parent()));
+                diagnostic(text, span, Some(path.to_string()), message)
+            })
+            .collect();
+        Err(SceneError::Invalid { origin: origin.to_owned(), diagnostics })
+    }
+}
+
+fn toml_error(text: &str, doc: Option<&Spanned<DeTable<'_>>>, origin: &str, e: &toml::de::Error) -> SceneError {
+    let span = e.span();
+    let key = match (doc, &span) {
+        (Some(doc), Some(s)) => {
+            let path = path_at(doc, s.start);
+            (!path.0.is_empty()).then(|| path.to_string())
+        }
+        _ => None,
+    };
+    let message = e.message().trim().to_owned();
+    SceneError::Invalid { origin: origin.to_owned(), diagnostics: vec![diagnostic(text, span, key, message)] }
+}
+
+fn diagnostic(text: &str, span: Option<Range<usize>>, key: Option<String>, message: String) -> Diagnostic {
+    let Some(span) = span else {
+        return Diagnostic { key, line: None, column: None, message, snippet: None };
+    };
+    let (line, column) = line_col(text, span.start);
+    let source_line = text.lines().nth(line - 1).unwrap_or("");
+    let width = text[span.start.min(text.len())..span.end.min(text.len())]
+        .lines()
+        .next()
+        .map_or(1, |s| s.chars().count().max(1));
+    let gutter = line.to_string().len();
+    let snippet = format!(
+        "{:gutter$} |\n{line} | {source_line}\n{:gutter$} | {}{}",
+        "",
+        "",
+        " ".repeat(column - 1),
+        "^".repeat(width)
+    );
+    Diagnostic { key, line: Some(line), column: Some(column), message, snippet: Some(snippet) }
+}
+
+#[derive(Default)]
+struct Checker {
+    problems: Vec<(KeyPath, String)>,
+}
+
+impl Checker {
+    fn err(&mut self, path: KeyPath, message: impl Into<String>) {
+        self.problems.push((path, message.into()));
+    }
+
+    fn finite(&mut self, path: &KeyPath, x: f64) -> Option<f32> {
+        let y = x as f32;
+        if y.is_finite() {
+            Some(y)
+        } else {
+            self.err(path.clone(), format!("must be a finite number (within ±3.4e38), got {x}"));
+            None
+        }
+    }
+
+    fn positive(&mut self, path: KeyPath, x: f64) -> f32 {
+        match self.finite(&path, x) {
+            Some(y) if y > 0.0 => y,
+            Some(_) => {
+                self.err(path, format!("must be greater than 0, got {x}"));
+                1.0
+            }
+            None => 1.0,
+        }
+    }
+
+    fn non_negative(&mut self, path: KeyPath, x: f64) -> f32 {
+        match self.finite(&path, x) {
+            Some(y) if y >= 0.0 => y,
+            Some(_) => {
+                self.err(path, format!("must be 0 or more, got {x}"));
+                0.0
+            }
+            None => 0.0,
+        }
+    }
+
+    fn in_range(&mut self, path: KeyPath, x: f64, lo: f64, hi: f64) -> f32 {
+        match self.finite(&path, x) {
+            Some(y) if (lo..=hi).contains(&x) => y,
+            Some(_) => {
+                self.err(path, format!("must be between {lo} and {hi}, got {x}"));
+                lo as f32
+            }
+            None => lo as f32,
+        }
+    }
+
+    fn vector(&mut self, path: KeyPath, v: &[f64], dim: usize) -> [f32; 3] {
+        let mut out = [0.0; 3];
+        if v.len() != dim {
+            self.err(path, format!("needs {dim} components (dimensions = {dim}), got {}", v.len()));
+            return out;
+        }
+        for (o, &x) in out.iter_mut().zip(v) {
+            *o = self.finite(&path, x).unwrap_or(0.0);
+        }
+        out
+    }
+
+    fn colour(&mut self, path: KeyPath, s: &str) -> Rgb {
+        parse_colour(s).unwrap_or_else(|| {
+            self.err(path, format!("`{s}` is not a colour; use #rrggbb, #rgb or a CSS name such as \"steelblue\""));
+            [255, 0, 255]
+        })
+    }
+
+    fn scene(&mut self, raw: RawScene, origin: &str) -> Scene {
+        let dim = match raw.dimensions {
+            2 => 2,
+            3 => 3,
+            d => {
+                self.err(KeyPath::key("dimensions"), format!("must be 2 or 3, got {d}"));
+                2
+            }
+        };
+        let dt = self.in_range(KeyPath::table("time", "dt"), raw.time.dt, f64::MIN_POSITIVE, 1.0);
+        let duration = self.positive(KeyPath::table("time", "duration"), raw.time.duration);
+        if f64::from(duration) / f64::from(dt) > MAX_STEPS as f64 {
+            self.err(
+                KeyPath::table("time", "duration"),
+                format!("{duration} s at dt = {dt} s is more than {MAX_STEPS} steps"),
+            );
+        }
+
+        let w = &raw.world;
+        let gravity = match &w.gravity {
+            Some(g) => self.vector(KeyPath::table("world", "gravity"), g, dim),
+            None => [0.0, -9.81, 0.0],
+        };
+        let box_min = self.vector(KeyPath::table("world", "box_min"), &w.box_min, dim);
+        let box_max = self.vector(KeyPath::table("world", "box_max"), &w.box_max, dim);
+        for a in 0..dim {
+            if w.box_min.len() == dim && w.box_max.len() == dim && box_min[a] >= box_max[a] {
+                self.err(
+                    KeyPath::table("world", "box_max"),
+                    format!("{} = {} must be greater than box_min's {} = {}", AXES[a], box_max[a], AXES[a], box_min[a]),
+                );
+            }
+        }
+        let world = WorldSettings {
+            gravity,
+            box_min,
+            box_max,
+            wall_damping: self.in_range(
+                KeyPath::table("world", "wall_damping"),
+                w.wall_damping.unwrap_or(1.0),
+                0.0,
+                1.0,
+            ),
+            grid_cell_factor: self.in_range(
+                KeyPath::table("world", "grid_cell_factor"),
+                w.grid_cell_factor.unwrap_or(1.0),
+                0.5,
+                16.0,
+            ),
+            gravity_rotation: w
+                .gravity_rotation
+                .and_then(|r| self.finite(&KeyPath::table("world", "gravity_rotation"), r))
+                .unwrap_or(0.0),
+        };
+
+        let fluids = self.fluids(&raw);
+        let blocks = self.blocks(&raw, &fluids, &world, dim);
+        let barriers = self.barriers(&raw, &world);
+        let time = TimeSettings { dt, duration: f64::from(duration) };
+        let render = self.render(&raw.render, dim, &fluids, &blocks, &world, &time);
+
+        let name = raw.name.unwrap_or_else(|| {
+            std::path::Path::new(origin)
+                .file_stem()
+                .map_or_else(|| "untitled".to_owned(), |s| s.to_string_lossy().into_owned())
+        });
+        Scene {
+            name,
+            origin: origin.to_owned(),
+            dimensions: dim,
+            seed: raw.seed.unwrap_or(1),
+            time,
+            world,
+            fluids,
+            blocks,
+            barriers,
+            render,
+        }
+    }
+
+    fn fluids(&mut self, raw: &RawScene) -> Vec<Fluid> {
+        if raw.fluid.is_empty() {
+            self.err(KeyPath::key("fluid"), "a scene needs at least one [[fluid]] table");
+        }
+        let mut fluids: Vec<Fluid> = Vec::new();
+        for (i, f) in raw.fluid.iter().enumerate() {
+            let p = |key| KeyPath::entry("fluid", i, key);
+            let name = f.name.clone().unwrap_or_else(|| "fluid".to_owned());
+            if fluids.iter().any(|g| g.name == name) {
+                self.err(p("name"), format!("a fluid named `{name}` is already defined"));
+            }
+            let fluid = Fluid {
+                name,
+                h: self.positive(p("h"), f.h),
+                rest_density: self.positive(p("rest_density"), f.rest_density),
+                stiffness: self.non_negative(p("stiffness"), f.stiffness),
+                viscosity: self.non_negative(p("viscosity"), f.viscosity.unwrap_or(0.0)),
+                particle_mass: self.positive(p("particle_mass"), f.particle_mass),
+                colour: self.colour(p("colour"), f.colour.as_deref().unwrap_or("#3070ff")),
+            };
+            if let Some(first) = fluids.first()
+                && first.h != fluid.h
+            {
+                self.err(
+                    p("h"),
+                    format!("all fluids of a scene share one h: the first has {}, this one {}", first.h, fluid.h),
+                );
+            }
+            fluids.push(fluid);
+        }
+        fluids
+    }
+
+    fn blocks(&mut self, raw: &RawScene, fluids: &[Fluid], world: &WorldSettings, dim: usize) -> Vec<Block> {
+        if raw.block.is_empty() {
+            self.err(KeyPath::key("block"), "a scene needs at least one [[block]] of particles");
+        }
+        let mut blocks = Vec::new();
+        let mut total: u64 = 0;
+        for (i, b) in raw.block.iter().enumerate() {
+            let p = |key| KeyPath::entry("block", i, key);
+            let fluid = match &b.fluid {
+                Some(name) => fluids.iter().position(|f| &f.name == name).unwrap_or_else(|| {
+                    let known: Vec<_> = fluids.iter().map(|f| format!("`{}`", f.name)).collect();
+                    self.err(p("fluid"), format!("no [[fluid]] is named `{name}`; known: {}", known.join(", ")));
+                    0
+                }),
+                None => {
+                    if fluids.len() > 1 {
+                        self.err(p("fluid"), "required: the scene has several fluids");
+                    }
+                    0
+                }
+            };
+            let min = self.vector(p("min"), &b.min, dim);
+            let max = self.vector(p("max"), &b.max, dim);
+            let shaped = b.min.len() == dim && b.max.len() == dim;
+            for a in 0..dim {
+                if !shaped {
+                    break;
+                }
+                if min[a] >= max[a] {
+                    self.err(
+                        p("max"),
+                        format!("{} = {} must be greater than min's {} = {}", AXES[a], max[a], AXES[a], min[a]),
+                    );
+                }
+                if min[a] < world.box_min[a] {
+                    self.err(
+                        p("min"),
+                        format!(
+                            "the block starts at {} = {}, outside the box (box_min {} = {})",
+                            AXES[a], min[a], AXES[a], world.box_min[a]
+                        ),
+                    );
+                }
+                if max[a] > world.box_max[a] {
+                    self.err(
+                        p("max"),
+                        format!(
+                            "the block ends at {} = {}, outside the box (box_max {} = {})",
+                            AXES[a], max[a], AXES[a], world.box_max[a]
+                        ),
+                    );
+                }
+            }
+            let fill = match (b.count, b.spacing) {
+                (Some(_), Some(_)) => {
+                    self.err(p("spacing"), "give `count` or `spacing`, not both");
+                    Fill::Count(1)
+                }
+                (None, None) => {
+                    self.err(p("count"), "missing: give `count` (particles) or `spacing` (metres)");
+                    Fill::Count(1)
+                }
+                (Some(c), None) if c < 1 => {
+                    self.err(p("count"), format!("must be at least 1, got {c}"));
+                    Fill::Count(1)
+                }
+                (Some(c), None) => Fill::Count(c as u64),
+                (None, Some(s)) => Fill::Spacing(self.positive(p("spacing"), s)),
+            };
+            let velocity = match &b.velocity {
+                Some(v) => self.vector(p("velocity"), v, dim),
+                None => [0.0; 3],
+            };
+            let block = Block { fluid, min, max, fill, placement: b.placement.unwrap_or(Placement::Lattice), velocity };
+            let n = if shaped && min.iter().zip(&max).all(|(a, b)| a <= b) { estimate_count(&block, dim) } else { 1 };
+            total = total.saturating_add(n);
+            if total > MAX_PARTICLES {
+                let key = if b.count.is_some() { "count" } else { "spacing" };
+                self.err(
+                    p(key),
+                    format!(
+                        "the scene would hold {total} particles (≈ {} of memory); the limit is {MAX_PARTICLES}",
+                        human_bytes(total.saturating_mul(BYTES_PER_PARTICLE_ESTIMATE))
+                    ),
+                );
+            }
+            blocks.push(block);
+        }
+        blocks
+    }
+
+    fn barriers(&mut self, raw: &RawScene, world: &WorldSettings) -> Vec<Barrier> {
+        let mut out = Vec::new();
+        for (i, b) in raw.barrier.iter().enumerate() {
+            let p = |key| KeyPath::entry("barrier", i, key);
+            let x = self.finite(&p("x"), b.x).unwrap_or(0.0);
+            if !(world.box_min[0] < x && x < world.box_max[0]) {
+                self.err(
+                    p("x"),
+                    format!(
+                        "must lie strictly inside the box, between x = {} and {}, got {x}",
+                        world.box_min[0], world.box_max[0]
+                    ),
+                );
+            }
+            let release_at = b.release_at.map(|t| f64::from(self.non_negative(p("release_at"), t)));
+            out.push(Barrier { x, release_at });
+        }
+        out
+    }
+
+    fn render(
+        &mut self,
+        r: &RawRender,
+        dim: usize,
+        fluids: &[Fluid],
+        blocks: &[Block],
+        world: &WorldSettings,
+        time: &TimeSettings,
+    ) -> RenderSettings {
+        let p = |key| KeyPath::table("render", key);
+        let side = |c: &mut Checker, key, v: Option<i64>| -> u32 {
+            let v = v.unwrap_or(512);
+            if v < i64::from(IMAGE_SIDE.0) || v > i64::from(IMAGE_SIDE.1) {
+                c.err(p(key), format!("must be {} to {} pixels, got {v}", IMAGE_SIDE.0, IMAGE_SIDE.1));
+                return 512;
+            }
+            v as u32
+        };
+        let width = side(self, "width", r.width);
+        let height = side(self, "height", r.height);
+        let fps = f64::from(self.positive(p("fps"), r.fps.unwrap_or(30.0)));
+        let max_fps = 1.0 / f64::from(time.dt);
+        if fps > max_fps * (1.0 + 1e-9) {
+            self.err(
+                p("fps"),
+                format!(
+                    "{fps} frames per second is more than one per step (dt = {} s allows at most {max_fps})",
+                    time.dt
+                ),
+            );
+        }
+        if dim == 2 {
+            for (key, given) in [
+                ("projection", r.projection.is_some()),
+                ("yaw", r.yaw.is_some()),
+                ("pitch", r.pitch.is_some()),
+                ("fov", r.fov.is_some()),
+                ("depth_shading", r.depth_shading.is_some()),
+            ] {
+                if given {
+                    self.err(p(key), "only applies to 3D scenes (dimensions = 3)");
+                }
+            }
+        }
+        let first_colour = fluids.first().map_or([48, 112, 255], |f| f.colour);
+        let max_rho0 = fluids.iter().map(|f| f.rest_density).fold(0.0f32, f32::max);
+        let density_range = match &r.density_range {
+            Some(v) if v.len() == 2 => {
+                let lo = self.finite(&p("density_range"), v[0]).unwrap_or(0.0);
+                let hi = self.finite(&p("density_range"), v[1]).unwrap_or(1.0);
+                if lo >= hi {
+                    self.err(p("density_range"), format!("needs [min, max] with min < max, got [{lo}, {hi}]"));
+                }
+                [lo, hi]
+            }
+            Some(v) => {
+                self.err(p("density_range"), format!("needs 2 numbers [min, max], got {}", v.len()));
+                [0.0, 1.0]
+            }
+            None => [0.0, 2.0 * max_rho0.max(f32::MIN_POSITIVE)],
+        };
+        let g = (world.gravity.iter().map(|g| g * g).sum::<f32>()).sqrt();
+        let free_fall = (2.0 * g * (world.box_max[1] - world.box_min[1])).sqrt();
+        let default_vmax = if free_fall.is_finite() && free_fall > 0.0 { free_fall } else { 1.0 };
+        let default_diameter = blocks.first().map_or(0.01, |b| b.mean_spacing(dim));
+        let box_outline = match r.box_outline.as_deref() {
+            None | Some("none") => None,
+            Some(s) => Some(self.colour(p("box_outline"), s)),
+        };
+        RenderSettings {
+            width,
+            height,
+            fps,
+            colour: r.colour.unwrap_or(ColourMode::Fluid),
+            fixed_colour: r.fixed_colour.as_deref().map_or(first_colour, |s| self.colour(p("fixed_colour"), s)),
+            density_range,
+            vmax: r.vmax.map_or(default_vmax, |v| self.positive(p("vmax"), v)),
+            particle_diameter: r
+                .particle_diameter
+                .map_or(default_diameter, |v| self.positive(p("particle_diameter"), v)),
+            background: self.colour(p("background"), r.background.as_deref().unwrap_or("#000000")),
+            box_outline,
+            zoom: r.zoom.map_or(1.0, |z| self.in_range(p("zoom"), z, 1e-3, 1e3)),
+            projection: r.projection.unwrap_or(Projection::Orthographic),
+            yaw: r.yaw.map_or(30.0, |v| self.finite(&p("yaw"), v).unwrap_or(0.0)),
+            pitch: r.pitch.map_or(20.0, |v| self.in_range(p("pitch"), v, -90.0, 90.0)),
+            fov: r.fov.map_or(40.0, |v| self.in_range(p("fov"), v, 1.0, 170.0)),
+            depth_shading: r.depth_shading.map_or(0.4, |v| self.in_range(p("depth_shading"), v, 0.0, 1.0)),
+        }
+    }
+}
+
+const AXES: [&str; 3] = ["x", "y", "z"];
+
+/// Particle count computed in floating point first, so an absurd block cannot overflow.
+fn estimate_count(block: &Block, dim: usize) -> u64 {
+    if let Fill::Spacing(dx) = block.fill {
+        let mut n = 1.0f64;
+        for a in 0..dim {
+            n *= ((f64::from(block.max[a]) - f64::from(block.min[a])) / f64::from(dx)).max(1.0);
+        }
+        if n > MAX_PARTICLES as f64 {
+            return n.min(u64::MAX as f64) as u64;
+        }
+    }
+    block.particle_count(dim)
+}
+
+fn human_bytes(b: u64) -> String {
+    let b = b as f64;
+    if b >= 1e12 {
+        format!("{:.1} TB", b / 1e12)
+    } else if b >= 1e9 {
+        format!("{:.1} GB", b / 1e9)
+    } else {
+        format!("{:.0} MB", b / 1e6)
+    }
+}
+
+/// `#rrggbb`, `#rgb` or a CSS colour name.
+pub fn parse_colour(s: &str) -> Option<Rgb> {
+    let s = s.trim();
+    if let Some(hex) = s.strip_prefix('#') {
+        let digits: Vec<u8> = hex.chars().map(|c| c.to_digit(16).map(|d| d as u8)).collect::<Option<_>>()?;
+        return match digits.len() {
+            3 => Some([digits[0] * 17, digits[1] * 17, digits[2] * 17]),
+            6 => Some([digits[0] * 16 + digits[1], digits[2] * 16 + digits[3], digits[4] * 16 + digits[5]]),
+            _ => None,
+        };
+    }
+    palette::named::from_str(&s.to_ascii_lowercase()).map(|c| [c.red, c.green, c.blue])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn colours() {
+        assert_eq!(parse_colour("#3070ff"), Some([0x30, 0x70, 0xff]));
+        assert_eq!(parse_colour("#fff"), Some([255, 255, 255]));
+        assert_eq!(parse_colour("SteelBlue"), Some([70, 130, 180]));
+        assert_eq!(parse_colour("#12345"), None);
+        assert_eq!(parse_colour("nope"), None);
+    }
+}

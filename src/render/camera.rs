@@ -49,12 +49,14 @@ impl Camera {
             Camera { centre, back, right, up, perspective: false, scale: 1.0, distance: 0.0, radius, half_w, half_h };
         if scene.dimensions == 2 {
             // Fit the box; a turning tank is fitted by its circumscribed circle so no corner
-            // ever leaves the image.
+            // ever leaves the image. A drawn outline gets two pixels of margin to stay whole.
             let size = hi - lo;
+            let margin = if r.box_outline.is_some() { 4.0 } else { 0.0 };
+            let (fw, fh) = (2.0 * half_w - margin, 2.0 * half_h - margin);
             let fit = if w.gravity_rotation != 0.0 {
-                (2.0 * half_w).min(2.0 * half_h) / size.truncate().length()
+                fw.min(fh) / size.truncate().length()
             } else {
-                (2.0 * half_w / size.x).min(2.0 * half_h / size.y)
+                (fw / size.x).min(fh / size.y)
             };
             camera.scale = fit * r.zoom;
         } else {

@@ -16,7 +16,8 @@ macro_rules! builtin_scenes {
     };
 }
 
-pub const BUILTIN: &[Builtin] = builtin_scenes!["dam_break_2d", "falling_block_3d", "rotating_tank_2d"];
+pub const BUILTIN: &[Builtin] =
+    builtin_scenes!["dam_break_2d", "falling_block_3d", "falling_block_3d_thesis", "rotating_tank_2d"];
 
 /// What `liquidlight render` renders without a scene argument: the thesis dam break.
 pub const DEFAULT_SCENE: &str = "dam_break_2d";

@@ -56,7 +56,14 @@ fn diagnostic(text: &str, span: Option<Range<usize>>, key: Option<String>, messa
         return Diagnostic { key, line: None, column: None, message, snippet: None };
     };
     let (line, column) = line_col(text, span.start);
-    let source_line = text.lines().nth(line - 1).unwrap_or("");
+    // Control characters would garble the terminal: show them as U+FFFD.
+    let source_line: String = text
+        .lines()
+        .nth(line - 1)
+        .unwrap_or("")
+        .chars()
+        .map(|c| if c.is_control() && c != '\t' { '\u{fffd}' } else { c })
+        .collect();
     let width = text[span.start.min(text.len())..span.end.min(text.len())]
         .lines()
         .next()

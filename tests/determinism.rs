@@ -1,0 +1,60 @@
+//! The same scene gives bit-identical particles (CSV dumps, whose floats print in shortest
+//! round-trip form) and bit-identical frames on 1, 2 and 3 worker threads. Scenes are chosen
+//! with several parallel chunks of particles (> 1024) so the split really differs.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn render(scene: &str, duration: &str, threads: u32) -> PathBuf {
+    let out = Path::new(env!("CARGO_TARGET_TMPDIR")).join("determinism").join(format!("{scene}-{threads}"));
+    let _ = std::fs::remove_dir_all(&out);
+    let status = Command::new(env!("CARGO_BIN_EXE_liquidlight"))
+        .args(["render", scene, "--quiet", "--duration", duration, "--threads", &threads.to_string()])
+        .arg("--out")
+        .arg(out.join("png"))
+        .arg("--dump-csv")
+        .arg(out.join("csv"))
+        .status()
+        .expect("run liquidlight");
+    assert!(status.success(), "{scene} on {threads} threads");
+    out
+}
+
+fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut v: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| {
+            let p = e.unwrap().path();
+            (p.file_name().unwrap().to_string_lossy().into_owned(), std::fs::read(&p).unwrap())
+        })
+        .collect();
+    v.sort();
+    v
+}
+
+fn assert_same_bits(scene: &str, duration: &str, frames: usize) {
+    let one = render(scene, duration, 1);
+    for threads in [2, 3] {
+        let other = render(scene, duration, threads);
+        for sub in ["csv", "png"] {
+            let (a, b) = (files(&one.join(sub)), files(&other.join(sub)));
+            assert_eq!(a.len(), frames, "{scene}: frame count");
+            assert_eq!(a.len(), b.len());
+            for ((name, x), (_, y)) in a.iter().zip(&b) {
+                assert!(x == y, "{scene}: {sub}/{name} differs between 1 and {threads} threads");
+            }
+        }
+    }
+}
+
+#[test]
+fn dam_break_2d_is_bit_identical_across_thread_counts() {
+    // 3000 particles (3 chunks), through the barrier release at 1 s.
+    assert_same_bits("dam_break_2d", "1.2", 37);
+}
+
+#[test]
+fn falling_block_3d_is_bit_identical_across_thread_counts() {
+    // 8000 particles (8 chunks), depth-sorted splats.
+    assert_same_bits("falling_block_3d", "0.2", 7);
+}

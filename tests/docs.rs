@@ -1,0 +1,58 @@
+//! The scene reference cannot drift: README.md carries `liquidlight keys` verbatim, and the
+//! parser accepts exactly the documented keys (read back from serde's unknown-field errors).
+
+use std::collections::BTreeSet;
+use std::path::Path;
+
+use liquidlight::scene::{Scene, reference};
+
+const MINIMAL: &str = "dimensions = 2\n[time]\ndt = 0.01\nduration = 1\n[world]\nbox_min = [0, 0]\nbox_max = [1, 1]\n\
+[[fluid]]\nh = 0.1\nrest_density = 1\nstiffness = 1\nparticle_mass = 1\n[[block]]\nmin = [0, 0]\nmax = [1, 1]\ncount = 4\n\
+[[barrier]]\nx = 0.5\n[render]\nwidth = 64\n";
+
+#[test]
+fn readme_carries_the_generated_scene_reference() {
+    let readme = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("README.md")).unwrap();
+    let start =
+        readme.find("<!-- keys:start -->").expect("README has <!-- keys:start -->") + "<!-- keys:start -->".len();
+    let end = readme.find("<!-- keys:end -->").expect("README has <!-- keys:end -->");
+    assert_eq!(
+        readme[start..end].trim(),
+        reference::markdown().trim(),
+        "README's scene reference is stale: paste the output of `liquidlight keys` between the markers"
+    );
+}
+
+/// The keys serde accepts in `table`, from the "expected one of" list of an unknown-key error.
+fn accepted_keys(table: &str) -> BTreeSet<String> {
+    let text = if table.is_empty() {
+        format!("zzz_unknown = 1\n{MINIMAL}")
+    } else {
+        let header =
+            if ["fluid", "block", "barrier"].contains(&table) { format!("[[{table}]]") } else { format!("[{table}]") };
+        let at = MINIMAL.find(&format!("{header}\n")).expect("table in MINIMAL") + header.len() + 1;
+        format!("{}zzz_unknown = 1\n{}", &MINIMAL[..at], &MINIMAL[at..])
+    };
+    let err = Scene::parse(&text, "keys").expect_err("unknown key refused");
+    let message = &err.diagnostics()[0].message;
+    // serde words it "expected `a`", "expected `a` or `b`" or "expected one of `a`, `b`, …".
+    let list = message.split("expected").nth(1).unwrap_or_else(|| panic!("{message}"));
+    let list = list.trim().trim_start_matches("one of");
+    list.split([',']).flat_map(|k| k.split(" or ")).map(|k| k.trim().trim_matches('`').to_owned()).collect()
+}
+
+#[test]
+fn parser_accepts_exactly_the_documented_keys() {
+    Scene::parse(MINIMAL, "minimal").expect("the minimal scene is valid");
+    for table in ["", "time", "world", "fluid", "block", "barrier", "render"] {
+        let documented: BTreeSet<String> =
+            reference::KEYS.iter().filter(|k| k.table == table).map(|k| k.key.to_owned()).collect();
+        let mut accepted = accepted_keys(table);
+        if table.is_empty() {
+            for t in ["time", "world", "fluid", "block", "barrier", "render"] {
+                assert!(accepted.remove(t), "top level accepts table {t}");
+            }
+        }
+        assert_eq!(accepted, documented, "keys of [{table}]: parser vs reference::KEYS");
+    }
+}

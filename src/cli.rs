@@ -256,7 +256,7 @@ impl Bar {
         let target = if quiet { ProgressDrawTarget::hidden() } else { ProgressDrawTarget::stderr() };
         let bar = ProgressBar::with_draw_target(None, target);
         bar.set_style(
-            ProgressStyle::with_template("{bar:30.cyan/blue} {pos}/{len} steps  t = {msg} s  {per_sec}  ETA {eta}")
+            ProgressStyle::with_template("{bar:30.cyan/blue} {pos}/{len} steps  {msg}  ETA {eta}")
                 .expect("valid template")
                 .progress_chars("█▉▊▋▌▍▎▏ "),
         );
@@ -267,11 +267,13 @@ impl Bar {
 impl Progress for Bar {
     fn start(&self, steps: u64) {
         self.0.set_length(steps);
+        self.0.set_message("t = 0.00 s");
     }
     fn step(&self, step: u64, time: f64) {
         self.0.set_position(step);
         if step.is_multiple_of(8) {
-            self.0.set_message(format!("{time:.2}"));
+            let rate = self.0.per_sec();
+            self.0.set_message(format!("t = {time:.2} s  {rate:.0} steps/s"));
         }
     }
     fn finish(&self) {

@@ -9,7 +9,9 @@ use anyhow::{Context, Result, bail};
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
-use crate::output::OutputPlan;
+use std::io::Write as _;
+
+use crate::output::{AtomicFile, OutputPlan};
 use crate::pipeline::{self, Progress, RunError};
 use crate::scene::{self, BUILTIN, DEFAULT_SCENE, Scene};
 use crate::sim::World;
@@ -48,6 +50,25 @@ enum Command {
     Scenes,
     /// Print every scene-file key with its type, default and meaning (Markdown).
     Keys,
+    /// Benchmarks, each run as separate `liquidlight render` processes timed from outside.
+    Bench(BenchArgs),
+}
+
+#[derive(Debug, Args)]
+struct BenchArgs {
+    /// Speed: the 100k-particle blocks (1 and 2 threads), the 1M block (memory) and the thesis
+    /// scenes with GIF output (render and encode shares).
+    #[arg(long)]
+    speed: bool,
+    /// Short runs that check the benchmark works (for CI); not a measurement.
+    #[arg(long)]
+    quick: bool,
+    /// Runs per configuration; the report gives medians.
+    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u16).range(1..=100))]
+    reps: u16,
+    /// Also write the report (Markdown) to FILE.
+    #[arg(long, value_name = "FILE")]
+    report: Option<PathBuf>,
 }
 
 #[derive(Debug, Args)]
@@ -74,6 +95,10 @@ struct RenderArgs {
     /// Image size in pixels, overriding [render] width and height, e.g. 1024x768.
     #[arg(long, value_name = "WxH", value_parser = parse_size, help_heading = "Overrides")]
     size: Option<(u32, u32)>,
+
+    /// Also write {"particles", "steps", "frames", "wall_s"} of the run as JSON to FILE.
+    #[arg(long, value_name = "FILE", help_heading = "Outputs")]
+    summary_json: Option<PathBuf>,
 
     /// Worker threads [default: one per core]. Results are bit-identical for any count.
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16).range(1..=1024), help_heading = "Performance")]
@@ -132,6 +157,7 @@ pub fn run(cli: Cli) -> Result<()> {
             print!("{}", scene::reference::markdown());
             Ok(())
         }
+        Command::Bench(args) => bench(args),
     }
 }
 
@@ -147,12 +173,19 @@ fn render(args: RenderArgs, quiet: bool) -> Result<()> {
     if let Some((w, h)) = args.size {
         scene.set_size(w, h).map_err(|e| anyhow::anyhow!("--size: {e}"))?;
     }
-    let plan = OutputPlan {
-        png_dir: (!args.no_png).then(|| args.out.clone()),
-        gif: args.gif.clone(),
-        csv_dir: args.dump_csv.clone(),
+    let mut plan = if scene.render.frames {
+        OutputPlan {
+            png_dir: (!args.no_png).then(|| args.out.clone()),
+            gif: args.gif.clone(),
+            csv_dir: args.dump_csv.clone(),
+            measure_neighbours: false,
+        }
+    } else {
+        // `[render] frames = false` (benchmark scenes): nothing is rendered or written.
+        OutputPlan::default()
     };
-    if plan.png_dir.is_none() && plan.gif.is_none() && plan.csv_dir.is_none() {
+    plan.measure_neighbours = args.summary_json.is_some();
+    if scene.render.frames && plan.png_dir.is_none() && plan.gif.is_none() && plan.csv_dir.is_none() {
         bail!("nothing to write: --no-png without --gif or --dump-csv");
     }
     let threads = args.threads.map_or(0, usize::from);
@@ -161,10 +194,10 @@ fn render(args: RenderArgs, quiet: bool) -> Result<()> {
     let result = pool.install(|| pipeline::run(&scene, &plan, &bar));
     let summary = match &result {
         Ok(s) => *s,
-        Err(RunError::Unstable { summary, .. }) => *summary,
+        Err(RunError::Unstable { summary, .. }) => **summary,
         Err(RunError::Output(_)) => Default::default(),
     };
-    if !quiet && summary.frames > 0 {
+    if !quiet {
         let mut wrote = Vec::new();
         if let Some(d) = &plan.png_dir {
             wrote.push(format!("{}/", d.display()));
@@ -175,17 +208,60 @@ fn render(args: RenderArgs, quiet: bool) -> Result<()> {
         if let Some(d) = &plan.csv_dir {
             wrote.push(format!("{}/ (CSV)", d.display()));
         }
+        let written = if wrote.is_empty() {
+            "no frames written".to_owned()
+        } else {
+            format!("{} frames written to {}", summary.frames, wrote.join(", "))
+        };
         println!(
-            "{} particles, {} steps, {:.2} s wall ({:.2} M particle-steps/s), {} frames written to {}",
+            "{} particles, {} steps, {:.2} s wall ({:.2} M particle-steps/s), {written}",
             summary.particles,
             summary.steps,
             summary.wall_s,
             summary.particle_steps_per_s() / 1e6,
-            summary.frames,
-            wrote.join(", ")
         );
     }
+    if let Some(path) = &args.summary_json {
+        let mut file = AtomicFile::create(path)?;
+        writeln!(file, "{}", summary_json(&summary)).with_context(|| format!("writing {}", path.display()))?;
+        file.commit()?;
+    }
     result.with_context(|| format!("rendering scene {}", scene.origin))?;
+    Ok(())
+}
+
+/// The run summary as JSON: `particles`, `steps`, `frames`, `wall_s`, then the split of the time
+/// and what the benchmark reports (neighbours, peak memory, the SIMD path taken).
+fn summary_json(s: &pipeline::Summary) -> serde_json::Value {
+    serde_json::json!({
+        "particles": s.particles,
+        "steps": s.steps,
+        "frames": s.frames,
+        "wall_s": s.wall_s,
+        "simulate_s": s.simulate_s,
+        "render_s": s.render_s,
+        "encode_s": s.output.busy_s,
+        "grid_s": s.phases.grid,
+        "density_s": s.phases.density,
+        "forces_s": s.phases.forces,
+        "integrate_s": s.phases.integrate,
+        "neighbours": s.neighbours.map(|n| n.0),
+        "candidates": s.neighbours.map(|n| n.1),
+        "peak_rss_bytes": crate::bench::peak_rss_bytes(),
+        "simd": crate::sim::simd_path(),
+    })
+}
+
+fn bench(args: BenchArgs) -> Result<()> {
+    if !args.speed {
+        bail!("choose a benchmark: --speed");
+    }
+    let reps = if args.quick { 1 } else { usize::from(args.reps) };
+    let report = crate::bench::speed(&crate::bench::SpeedOptions { reps, quick: args.quick })?;
+    print!("{report}");
+    if let Some(path) = &args.report {
+        crate::bench::write_report(path, &report)?;
+    }
     Ok(())
 }
 

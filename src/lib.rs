@@ -6,7 +6,8 @@
 //! - [`sim`]: the SPH core, generic over 2D and 3D ([`sim::World`] is the facade);
 //! - [`render`]: camera, colour maps and the disc splatter;
 //! - [`output`]: PNG, GIF and CSV writers on their own thread;
-//! - [`pipeline`]: one render job end to end; [`cli`]: the command line over it.
+//! - [`pipeline`]: one render job end to end; [`cli`]: the command line over it;
+//!   [`bench`]: benchmarks that time whole runs from outside.
 //!
 //! ```no_run
 //! use liquidlight::{output::OutputPlan, pipeline, scene::Scene};
@@ -17,6 +18,7 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+pub mod bench;
 pub mod cli;
 pub mod output;
 pub mod pipeline;

@@ -9,7 +9,7 @@ use glam::{Vec2, Vec3};
 use crate::output::{Dump, OutputError, OutputPlan, OutputStats, OutputThread};
 use crate::render::Renderer;
 use crate::scene::Scene;
-use crate::sim::{ParticleView, Unstable, Vector, World};
+use crate::sim::{ParticleView, PhaseTimes, Unstable, Vector, World};
 
 /// Receives progress of a run; the CLI draws a bar with it, tests ignore it.
 pub trait Progress {
@@ -34,6 +34,11 @@ pub struct Summary {
     /// Seconds spent rendering frames and preparing dumps on the main thread.
     pub render_s: f64,
     pub output: OutputStats,
+    /// The simulation's own split of `simulate_s`.
+    pub phases: PhaseTimes,
+    /// Mean neighbours (r < h, self excluded) and grid candidates per particle at the end,
+    /// when the plan asked for them.
+    pub neighbours: Option<(f64, f64)>,
 }
 
 impl Summary {
@@ -48,7 +53,7 @@ pub enum RunError {
     Output(#[from] OutputError),
     /// The simulation blew up; every frame before it was written and the GIF finalised.
     #[error("{error}")]
-    Unstable { error: Unstable, summary: Summary },
+    Unstable { error: Unstable, summary: Box<Summary> },
 }
 
 /// Runs `scene` to the outputs in `plan`.
@@ -102,11 +107,15 @@ fn run_in<V: Vector>(scene: &Scene, plan: &OutputPlan, progress: &dyn Progress) 
         }
     }
     progress.finish();
+    summary.phases = world.timings();
+    if plan.measure_neighbours {
+        summary.neighbours = Some(world.neighbour_stats());
+    }
     summary.output = out.finish()?;
     summary.wall_s = start.elapsed().as_secs_f64();
     match blowup {
         None => Ok(summary),
-        Some(error) => Err(RunError::Unstable { error, summary }),
+        Some(error) => Err(RunError::Unstable { error, summary: Box::new(summary) }),
     }
 }
 
@@ -119,7 +128,7 @@ fn dump<V: Vector>(view: &ParticleView<'_, V>, time: f64) -> Dump {
     for i in 0..view.len() {
         let id = view.ids[i] as usize;
         let row = &mut values[id * cols..(id + 1) * cols];
-        row[..dim].copy_from_slice(&view.positions[i].to_xyz()[..dim]);
+        row[..dim].copy_from_slice(&view.position(i).to_xyz()[..dim]);
         row[dim..2 * dim].copy_from_slice(&view.velocity(i).to_xyz()[..dim]);
         row[2 * dim] = view.densities[i];
         fluids[id] = view.fluids[i];

@@ -106,14 +106,17 @@ fn scenes_lists_every_shipped_scene() {
 
 #[test]
 fn shipped_scenes_folder_and_embedded_list_agree() {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
-    let mut on_disk: Vec<String> = std::fs::read_dir(&dir)
-        .unwrap()
-        .filter_map(|e| {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    let mut on_disk = Vec::new();
+    for sub in ["", "bench"] {
+        for e in std::fs::read_dir(root.join(sub)).unwrap() {
             let p = e.unwrap().path();
-            (p.extension()? == "toml").then(|| p.file_stem().unwrap().to_string_lossy().into_owned())
-        })
-        .collect();
+            if p.extension().is_some_and(|x| x == "toml") {
+                let stem = p.file_stem().unwrap().to_string_lossy().into_owned();
+                on_disk.push(if sub.is_empty() { stem } else { format!("{sub}/{stem}") });
+            }
+        }
+    }
     on_disk.sort();
     let mut embedded: Vec<String> = BUILTIN.iter().map(|b| b.name.to_owned()).collect();
     embedded.sort();

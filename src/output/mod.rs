@@ -38,6 +38,8 @@ pub struct OutputPlan {
     pub png_dir: Option<PathBuf>,
     pub gif: Option<PathBuf>,
     pub csv_dir: Option<PathBuf>,
+    /// Also count neighbours at the end of the run (benchmarks report it).
+    pub measure_neighbours: bool,
 }
 
 impl OutputPlan {

@@ -88,7 +88,7 @@ impl Renderer {
         self.order.clear();
         for i in 0..view.len() {
             let depth = if self.three_d {
-                camera.project(view.positions[i].to_xyz()).map_or(f32::NAN, |p| p.depth)
+                camera.project(view.position(i).to_xyz()).map_or(f32::NAN, |p| p.depth)
             } else {
                 0.0
             };
@@ -104,7 +104,7 @@ impl Renderer {
         self.discs.clear();
         for &(depth, _, i) in &self.order {
             let i = i as usize;
-            let Some(p) = camera.project(view.positions[i].to_xyz()) else { continue };
+            let Some(p) = camera.project(view.position(i).to_xyz()) else { continue };
             let mut rgb = self.colours.colour(view, i);
             if shade_per_depth > 0.0 {
                 let k = 1.0 - ((depth - d0) * shade_per_depth).clamp(0.0, 1.0);

@@ -5,7 +5,7 @@
 /// A scene compiled into the binary.
 #[derive(Debug)]
 pub struct Builtin {
-    /// File stem in `scenes/`.
+    /// Path in `scenes/` without `.toml`, e.g. `dam_break_2d` or `bench/block_2d_100k`.
     pub name: &'static str,
     pub text: &'static str,
 }
@@ -16,8 +16,15 @@ macro_rules! builtin_scenes {
     };
 }
 
-pub const BUILTIN: &[Builtin] =
-    builtin_scenes!["dam_break_2d", "falling_block_3d", "falling_block_3d_thesis", "rotating_tank_2d"];
+pub const BUILTIN: &[Builtin] = builtin_scenes![
+    "dam_break_2d",
+    "falling_block_3d",
+    "falling_block_3d_thesis",
+    "rotating_tank_2d",
+    "bench/block_2d_100k",
+    "bench/block_3d_100k",
+    "bench/block_2d_1m",
+];
 
 /// What `liquidlight render` renders without a scene argument: the thesis dam break.
 pub const DEFAULT_SCENE: &str = "dam_break_2d";

@@ -110,6 +110,8 @@ pub struct RenderSettings {
     /// Degrees, vertical.
     pub fov: f32,
     pub depth_shading: f32,
+    /// False: take no frames at all (benchmarks): nothing is rendered, dumped or written.
+    pub frames: bool,
 }
 
 impl RenderSettings {
@@ -238,6 +240,9 @@ impl Scene {
 
     /// Number of frames: one at t = 0 and one every 1/fps up to the duration.
     pub fn frame_count(&self) -> u64 {
+        if !self.render.frames {
+            return 0;
+        }
         (self.time.duration * self.render.fps + 1e-6).floor() as u64 + 1
     }
 

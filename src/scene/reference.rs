@@ -128,6 +128,13 @@ pub const KEYS: &[KeyDoc] = &[
         "0.4",
         "3D only: brightness lost from the nearest to the farthest particle, a depth cue.",
     ),
+    k(
+        "render",
+        "frames",
+        "true | false",
+        "true",
+        "false takes no frames at all: nothing is rendered or written (for benchmarks).",
+    ),
 ];
 
 /// The reference as a Markdown table, one section per table.

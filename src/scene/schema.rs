@@ -90,6 +90,7 @@ pub struct RawRender {
     pub pitch: Option<f64>,
     pub fov: Option<f64>,
     pub depth_shading: Option<f64>,
+    pub frames: Option<bool>,
 }
 
 /// How particles are laid out in a block.

@@ -463,6 +463,7 @@ impl Checker {
             pitch: r.pitch.map_or(20.0, |v| self.in_range(p("pitch"), v, -90.0, 90.0)),
             fov: r.fov.map_or(40.0, |v| self.in_range(p("fov"), v, 1.0, 170.0)),
             depth_shading: r.depth_shading.map_or(0.4, |v| self.in_range(p("depth_shading"), v, 0.0, 1.0)),
+            frames: r.frames.unwrap_or(true),
         }
     }
 }

@@ -12,6 +12,28 @@ use std::ops::Range;
 use rayon::prelude::*;
 
 use super::Vector;
+use super::disjoint::Disjoint;
+
+/// Particles per task in the sort's parallel passes.
+const SORT_CHUNK: usize = 8192;
+
+/// Rows of cells a particle's candidates can span: (2·reach + 1)^(d−1) with the reach at most 2
+/// (cells of at least h/2); 25 covers every case.
+pub const MAX_RANGES: usize = 25;
+
+/// Up to `MAX_RANGES` half-open ranges `[start, end)` of sorted slots.
+#[derive(Clone, Copy, Debug)]
+pub struct CandidateRanges {
+    ranges: [(u32, u32); MAX_RANGES],
+    len: usize,
+}
+
+impl CandidateRanges {
+    #[inline(always)]
+    pub fn as_slice(&self) -> &[(u32, u32)] {
+        &self.ranges[..self.len]
+    }
+}
 
 /// Slack on the cell side so that float rounding in the cell index can never put two particles
 /// closer than h more than one cell apart.
@@ -32,6 +54,8 @@ pub struct Grid<V: Vector> {
     sorted_keys: Vec<u32>,
     /// `order[slot]` = index before sorting of the particle now in `slot`.
     order: Vec<u32>,
+    /// Per-part histograms, then cursors, of the parallel counting sort.
+    part_counts: Vec<u32>,
 }
 
 impl<V: Vector> Default for Grid<V> {
@@ -45,18 +69,28 @@ impl<V: Vector> Default for Grid<V> {
             keys: Vec::new(),
             sorted_keys: Vec::new(),
             order: Vec::new(),
+            part_counts: Vec::new(),
         }
     }
 }
 
 impl<V: Vector> Grid<V> {
-    /// Sorts `positions` into cells of side `cell_factor · h` (at least h/8) and returns the
-    /// permutation: slot `s` of the new order holds the particle that was at `order[s]`. The sort
-    /// is stable, so equal scenes give equal orders whatever the thread count.
-    pub fn rebuild(&mut self, positions: &[V], h: f32, cell_factor: f32) -> &[u32] {
-        let n = positions.len();
-        let (lo, hi) = bounds(positions);
-        let mut cell = (cell_factor.max(0.125) * h) * CELL_SLACK;
+    /// Sorts the particles (positions as component arrays, `n` of them) into cells of side
+    /// `cell_factor · h` (at least h/2) and returns the permutation: slot `s` of the new order
+    /// holds the particle that was at `order[s]`. The counting sort is stable, so its result is
+    /// unique: the same whatever the number of threads.
+    /// `bounds` are the particles' bounding box if the caller knows it (the integrator computes
+    /// it on the way), else it is computed here.
+    pub fn rebuild(
+        &mut self,
+        x: [&[f32]; 3],
+        n: usize,
+        bounds_known: Option<(V, V)>,
+        h: f32,
+        cell_factor: f32,
+    ) -> &[u32] {
+        let (lo, hi) = bounds_known.unwrap_or_else(|| bounds::<V>(x, n));
+        let mut cell = (cell_factor.max(0.5) * h) * CELL_SLACK;
         // Keep the cell count O(N): sparse particles in a big box get bigger cells.
         let max_cells = (2 * n + 4096) as f64;
         loop {
@@ -73,44 +107,66 @@ impl<V: Vector> Grid<V> {
 
         let (origin, inv_cell, dims) = (self.origin, self.inv_cell, self.dims);
         self.keys.resize(n, 0);
-        self.keys
-            .par_iter_mut()
-            .zip(positions.par_iter())
-            .with_min_len(4096)
-            .for_each(|(key, &p)| *key = cell_key(p, origin, inv_cell, dims));
+        self.keys.par_chunks_mut(SORT_CHUNK).enumerate().for_each(|(c, keys)| {
+            for (o, key) in keys.iter_mut().enumerate() {
+                let i = c * SORT_CHUNK + o;
+                let mut p = [0.0f32; 3];
+                for d in 0..V::DIM {
+                    p[d] = x[d][i];
+                }
+                *key = cell_key::<V>(p, origin.to_xyz(), inv_cell, dims);
+            }
+        });
 
+        // Parallel stable counting sort: each part counts its keys, a prefix sum over
+        // (cell, part) gives every part its slots in each cell, each part scatters in order.
         let cells = dims[0] * dims[1] * dims[2];
+        let parts = if n < 2 * SORT_CHUNK { 1 } else { rayon::current_num_threads().clamp(1, 16) };
+        let part_len = n.div_ceil(parts).max(1);
+        self.part_counts.clear();
+        self.part_counts.resize(parts * cells, 0);
+        let keys = &self.keys;
+        self.part_counts.par_chunks_mut(cells).enumerate().for_each(|(p, counts)| {
+            for &k in &keys[(p * part_len).min(n)..((p + 1) * part_len).min(n)] {
+                counts[k as usize] += 1;
+            }
+        });
         self.cell_start.clear();
         self.cell_start.resize(cells + 1, 0);
-        for &k in &self.keys {
-            self.cell_start[k as usize + 1] += 1;
-        }
+        let mut running = 0u32;
         for c in 0..cells {
-            self.cell_start[c + 1] += self.cell_start[c];
+            self.cell_start[c] = running;
+            for p in 0..parts {
+                let count = self.part_counts[p * cells + c];
+                self.part_counts[p * cells + c] = running;
+                running += count;
+            }
         }
-        // Scatter with a moving cursor per cell; `sorted_keys` doubles as the cursor array.
+        self.cell_start[cells] = running;
         self.order.resize(n, 0);
-        self.sorted_keys.clear();
-        self.sorted_keys.extend_from_slice(&self.cell_start[..cells]);
-        for (i, &k) in self.keys.iter().enumerate() {
-            let slot = &mut self.sorted_keys[k as usize];
-            self.order[*slot as usize] = i as u32;
-            *slot += 1;
-        }
         self.sorted_keys.resize(n, 0);
-        let keys = &self.keys;
-        self.sorted_keys
-            .par_iter_mut()
-            .zip(self.order.par_iter())
-            .with_min_len(4096)
-            .for_each(|(sk, &o)| *sk = keys[o as usize]);
+        let order = Disjoint::new(&mut self.order);
+        let sorted_keys = Disjoint::new(&mut self.sorted_keys);
+        self.part_counts.par_chunks_mut(cells).enumerate().for_each(|(p, cursor)| {
+            for i in (p * part_len).min(n)..((p + 1) * part_len).min(n) {
+                let k = keys[i] as usize;
+                let slot = cursor[k] as usize;
+                // SAFETY: the prefix sum gives every (cell, part) its own slots, so no two
+                // writes (in any part) go to the same slot.
+                unsafe {
+                    order.write(slot, i as u32);
+                    sorted_keys.write(slot, k as u32);
+                }
+                cursor[k] += 1;
+            }
+        });
         &self.order
     }
 
-    /// Calls `f` with each contiguous range of sorted slots that may hold neighbours (within h)
-    /// of the particle in `slot`. Ranges include the particle itself.
+    /// The contiguous ranges of sorted slots that may hold neighbours (within h) of the particle
+    /// in `slot`, one per row of neighbouring cells; they include the particle itself.
     #[inline(always)]
-    pub fn for_each_candidate_range(&self, slot: usize, mut f: impl FnMut(Range<usize>)) {
+    pub fn candidate_ranges(&self, slot: usize) -> CandidateRanges {
         let key = self.sorted_keys[slot] as usize;
         let [nx, ny, nz] = self.dims;
         let cx = key % nx;
@@ -121,16 +177,35 @@ impl<V: Vector> Grid<V> {
         let x1 = (cx + r).min(nx - 1);
         let (y0, y1) = (cy.saturating_sub(r), (cy + r).min(ny - 1));
         let (z0, z1) = if V::DIM == 3 { (cz.saturating_sub(r), (cz + r).min(nz - 1)) } else { (0, 0) };
+        let mut out = CandidateRanges { ranges: [(0, 0); MAX_RANGES], len: 0 };
         for z in z0..=z1 {
             for y in y0..=y1 {
                 let row = (z * ny + y) * nx;
-                let start = self.cell_start[row + x0] as usize;
-                let end = self.cell_start[row + x1 + 1] as usize;
-                if start < end {
-                    f(start..end);
+                let start = self.cell_start[row + x0];
+                let end = self.cell_start[row + x1 + 1];
+                if start < end && out.len < MAX_RANGES {
+                    out.ranges[out.len] = (start, end);
+                    out.len += 1;
                 }
             }
         }
+        debug_assert!((z1 - z0 + 1) * (y1 - y0 + 1) <= MAX_RANGES, "reach too large for MAX_RANGES");
+        out
+    }
+
+    /// Calls `f` with each of [`Self::candidate_ranges`].
+    #[inline(always)]
+    pub fn for_each_candidate_range(&self, slot: usize, mut f: impl FnMut(Range<usize>)) {
+        let c = self.candidate_ranges(slot);
+        for &(a, b) in c.as_slice() {
+            f(a as usize..b as usize);
+        }
+    }
+
+    /// The cell of the particle in `slot` (equal keys, equal candidate ranges).
+    #[inline(always)]
+    pub fn cell_of(&self, slot: usize) -> u32 {
+        self.sorted_keys[slot]
     }
 
     /// Number of cells in the current grid (for memory and diagnostics).
@@ -139,12 +214,23 @@ impl<V: Vector> Grid<V> {
     }
 }
 
-fn bounds<V: Vector>(positions: &[V]) -> (V, V) {
-    let first = positions.first().copied().unwrap_or(V::ZERO);
-    positions
-        .par_iter()
-        .with_min_len(4096)
-        .fold(|| (first, first), |(lo, hi), &p| (lo.min_by_axis(p), hi.max_by_axis(p)))
+/// Bounding box of the first `n` points of `x`.
+pub fn bounds<V: Vector>(x: [&[f32]; 3], n: usize) -> (V, V) {
+    let point = |i: usize| {
+        let mut p = [0.0f32; 3];
+        for d in 0..V::DIM {
+            p[d] = x[d][i];
+        }
+        V::from_xyz(p)
+    };
+    if n == 0 {
+        return (V::ZERO, V::ZERO);
+    }
+    let first = point(0);
+    (0..n)
+        .into_par_iter()
+        .with_min_len(SORT_CHUNK)
+        .fold(|| (first, first), |(lo, hi), i| (lo.min_by_axis(point(i)), hi.max_by_axis(point(i))))
         .reduce(|| (first, first), |(a, b), (c, d)| (a.min_by_axis(c), b.max_by_axis(d)))
 }
 
@@ -158,11 +244,12 @@ fn cell_dims<V: Vector>(lo: V, hi: V, cell: f32) -> [usize; 3] {
 }
 
 #[inline(always)]
-fn cell_key<V: Vector>(p: V, origin: V, inv_cell: f32, dims: [usize; 3]) -> u32 {
+fn cell_key<V: Vector>(p: [f32; 3], origin: [f32; 3], inv_cell: f32, dims: [usize; 3]) -> u32 {
     let mut key = 0usize;
     let mut stride = 1usize;
     for (a, &d) in dims.iter().enumerate().take(V::DIM) {
-        let c = (((p.axis(a) - origin.axis(a)) * inv_cell) as usize).min(d - 1);
+        // A float-to-int cast saturates (NaN gives 0): a blown-up particle cannot index out.
+        let c = (((p[a] - origin[a]) * inv_cell) as usize).min(d - 1);
         key += c * stride;
         stride *= d;
     }
@@ -177,9 +264,14 @@ mod tests {
 
     use super::*;
 
+    fn soa<V: Vector>(pos: &[V]) -> [Vec<f32>; 3] {
+        std::array::from_fn(|d| if d < V::DIM { pos.iter().map(|p| p.axis(d)).collect() } else { Vec::new() })
+    }
+
     fn grid_neighbours<V: Vector>(pos: &[V], h: f32, factor: f32) -> Vec<Vec<u32>> {
         let mut grid = Grid::<V>::default();
-        let order = grid.rebuild(pos, h, factor).to_vec();
+        let x = soa(pos);
+        let order = grid.rebuild([&x[0], &x[1], &x[2]], pos.len(), None, h, factor).to_vec();
         let sorted: Vec<V> = order.iter().map(|&o| pos[o as usize]).collect();
         let mut out = vec![Vec::new(); pos.len()];
         for slot in 0..pos.len() {
@@ -233,7 +325,8 @@ mod tests {
     fn sparse_particles_in_a_huge_box_keep_the_cell_count_bounded() {
         let pos = vec![Vec3::new(-1000.0, 0.0, 0.0), Vec3::new(1000.0, 5.0, -700.0), Vec3::ZERO];
         let mut grid = Grid::<Vec3>::default();
-        grid.rebuild(&pos, 0.01, 1.0);
+        let x = soa(&pos);
+        grid.rebuild([&x[0], &x[1], &x[2]], pos.len(), None, 0.01, 1.0);
         assert!(grid.cell_count() <= 2 * 3 + 4096);
         assert_eq!(grid_neighbours(&pos, 0.01, 1.0), brute_force(&pos, 0.01));
     }

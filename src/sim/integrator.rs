@@ -6,6 +6,7 @@ use rayon::prelude::*;
 
 use super::Vector;
 use super::boundary::Boundaries;
+use super::disjoint::Disjoint;
 use super::muller2003::CHUNK;
 
 /// What went non-finite first during a step.
@@ -17,39 +18,82 @@ pub struct Blowup {
     pub value: f32,
 }
 
-/// Kicks and drifts every particle, then applies the walls. `first` marks the half-step start.
-/// Returns the lowest-index particle whose state became non-finite, if any.
+/// What a step of the integrator reports: the first particle that went non-finite, if any, and
+/// the bounding box of the new positions (the next neighbour grid needs it).
+#[derive(Clone, Copy, Debug)]
+pub struct StepReport<V> {
+    pub blowup: Option<Blowup>,
+    pub bounds: (V, V),
+}
+
+/// Kicks and drifts the `n` (≥ 1) particles whose components are in `x`, `v` and `a`, then
+/// applies the walls. `first` marks the half-step start.
 pub fn leapfrog<V: Vector>(
-    pos: &mut [V],
-    vel: &mut [V],
-    acc: &[V],
+    x: [Disjoint<'_, f32>; 3],
+    v: [Disjoint<'_, f32>; 3],
+    a: [&[f32]; 3],
+    n: usize,
     dt: f32,
     first: bool,
     walls: &Boundaries<V>,
-) -> Option<Blowup> {
+) -> StepReport<V> {
     let kick = if first { 0.5 * dt } else { dt };
-    pos.par_chunks_mut(CHUNK)
-        .zip(vel.par_chunks_mut(CHUNK))
-        .enumerate()
-        .map(|(c, (pc, vc))| {
+    (0..n.div_ceil(CHUNK))
+        .into_par_iter()
+        .map(|c| {
+            let range = c * CHUNK..((c + 1) * CHUNK).min(n);
+            // SAFETY: every task takes its own chunk of indices, so the ranges are disjoint.
+            let xs: [&mut [f32]; 3] =
+                std::array::from_fn(|d| if d < V::DIM { unsafe { x[d].range(range.clone()) } } else { &mut [] });
+            let vs: [&mut [f32]; 3] =
+                std::array::from_fn(|d| if d < V::DIM { unsafe { v[d].range(range.clone()) } } else { &mut [] });
             let mut bad = None;
-            for (o, (x, v)) in pc.iter_mut().zip(vc.iter_mut()).enumerate() {
-                let i = c * CHUNK + o;
-                *v += acc[i] * kick;
-                let old = *x;
-                *x += *v * dt;
-                walls.collide(old, x, v);
+            let mut lo = V::splat_xyz(f32::INFINITY);
+            let mut hi = V::splat_xyz(f32::NEG_INFINITY);
+            for (o, i) in range.enumerate() {
+                let mut p = [0.0f32; 3];
+                let mut u = [0.0f32; 3];
+                let mut acc = [0.0f32; 3];
+                for d in 0..V::DIM {
+                    p[d] = xs[d][o];
+                    u[d] = vs[d][o];
+                    acc[d] = a[d][i];
+                }
+                let (mut p, mut u) = (V::from_xyz(p), V::from_xyz(u));
+                kick_drift(&mut p, &mut u, V::from_xyz(acc), kick, dt, walls);
+                let (p3, u3) = (p.to_xyz(), u.to_xyz());
+                for d in 0..V::DIM {
+                    xs[d][o] = p3[d];
+                    vs[d][o] = u3[d];
+                }
+                lo = lo.min_by_axis(p);
+                hi = hi.max_by_axis(p);
                 if bad.is_none() {
-                    if !v.is_finite() {
-                        bad = Some(Blowup { slot: i, quantity: "velocity", value: v.length() });
-                    } else if !x.is_finite() {
-                        bad = Some(Blowup { slot: i, quantity: "position", value: x.length() });
+                    if !u.is_finite() {
+                        bad = Some(Blowup { slot: i, quantity: "velocity", value: u.length() });
+                    } else if !p.is_finite() {
+                        bad = Some(Blowup { slot: i, quantity: "position", value: p.length() });
                     }
                 }
             }
-            bad
+            StepReport { blowup: bad, bounds: (lo, hi) }
         })
-        .reduce(|| None, |a, b| a.or(b))
+        .reduce(
+            || StepReport { blowup: None, bounds: (V::splat_xyz(f32::INFINITY), V::splat_xyz(f32::NEG_INFINITY)) },
+            |a, b| StepReport {
+                blowup: a.blowup.or(b.blowup),
+                bounds: (a.bounds.0.min_by_axis(b.bounds.0), a.bounds.1.max_by_axis(b.bounds.1)),
+            },
+        )
+}
+
+/// One particle: v += a·kick, r += v·dt, then the walls.
+#[inline(always)]
+pub fn kick_drift<V: Vector>(p: &mut V, v: &mut V, a: V, kick: f32, dt: f32, walls: &Boundaries<V>) {
+    *v += a * kick;
+    let old = *p;
+    *p += *v * dt;
+    walls.collide(old, p, v);
 }
 
 /// v^t from v^{t−½} and a^t (or v^0 before the first step).
@@ -69,15 +113,19 @@ mod tests {
         // With the half-step start, leap-frog reproduces x0 + v0 t + ½ g t² at every step.
         let far = Boundaries { min: Vec2::splat(-1e6), max: Vec2::splat(1e6), damping: 1.0, barriers: vec![] };
         let (x0, v0, g, dt) = (Vec2::new(0.1, 2.0), Vec2::new(0.5, 3.0), Vec2::new(0.0, -9.8), 0.004f32);
-        let mut pos = vec![x0];
-        let mut vel = vec![v0];
+        let mut x = [vec![x0.x], vec![x0.y], vec![]];
+        let mut v = [vec![v0.x], vec![v0.y], vec![]];
+        let a = [vec![g.x], vec![g.y], vec![]];
         for n in 1..=500 {
-            leapfrog(&mut pos, &mut vel, &[g], dt, n == 1, &far);
+            let xs = super::super::disjoint::components(&mut x, 2);
+            let vs = super::super::disjoint::components(&mut v, 2);
+            leapfrog(xs, vs, [&a[0], &a[1], &a[2]], 1, dt, n == 1, &far);
             let t = n as f32 * dt;
             let exact = x0 + v0 * t + g * (0.5 * t * t);
+            let pos = Vec2::new(x[0][0], x[1][0]);
             // f32 rounding accumulates over 500 steps: 1e-5 relative to the scale of x.
-            assert!((pos[0] - exact).length() < 1e-5 * exact.length().max(1.0), "step {n}: {} vs {exact}", pos[0]);
-            let v_t = velocity_at_t(vel[0], g, dt, true);
+            assert!((pos - exact).length() < 1e-5 * exact.length().max(1.0), "step {n}: {pos} vs {exact}");
+            let v_t = velocity_at_t(Vec2::new(v[0][0], v[1][0]), g, dt, true);
             // After n steps the stored velocity is v^{n−½}; half a kick more gives v^n exactly.
             assert!((v_t - (v0 + g * t)).length() < 1e-4, "step {n}: {v_t}");
         }

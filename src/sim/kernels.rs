@@ -60,9 +60,15 @@ impl Muller2003Kernels {
         self.visc_laplacian * (self.h - r)
     }
 
-    /// W_poly6 at the origin: a particle's own contribution to its density, per unit mass.
-    pub fn poly6_self(&self) -> f32 {
-        self.poly6(0.0)
+    /// The normalisation constants C of the table above, for loops that fold them in last.
+    pub fn poly6_constant(&self) -> f32 {
+        self.poly6
+    }
+    pub fn spiky_grad_constant(&self) -> f32 {
+        self.spiky_grad
+    }
+    pub fn visc_laplacian_constant(&self) -> f32 {
+        self.visc_laplacian
     }
 
     /// The spiky kernel itself, W = (C/3)(h−r)³, whose gradient the pressure force uses.

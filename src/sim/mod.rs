@@ -2,28 +2,50 @@
 //! [`World`]. It is generic over [`Vector`] (`glam::Vec2` or `Vec3`) and knows nothing of pixels,
 //! files or the command line.
 //!
-//! Particle arrays are kept in cell order (re-sorted every step) so that neighbour loops read
-//! contiguous memory; each particle carries its id, and outputs are written in id order.
+//! The state is kept as one array per component (structure of arrays), in cell order, re-sorted
+//! every step, so that the solver's lane loops read contiguous memory; each particle carries its
+//! id, and outputs are written in id order.
 
 pub mod boundary;
+mod disjoint;
 pub mod grid;
 pub mod integrator;
 pub mod kernels;
+mod lanes;
 pub mod muller2003;
 pub mod placement;
 mod vector;
+
+use std::marker::PhantomData;
+use std::time::Instant;
 
 pub use vector::Vector;
 
 use rayon::prelude::*;
 
 use boundary::Boundaries;
+use disjoint::{Disjoint, components};
 use grid::Grid;
 use integrator::{leapfrog, velocity_at_t};
 use kernels::Muller2003Kernels;
-use muller2003::{FluidConstants, Muller2003};
+use muller2003::{CHUNK, FluidConstants, LANES, Muller2003};
 
 use crate::scene::Scene;
+
+/// The instruction set the solver's lane loops run with on this machine, chosen at run time;
+/// every choice gives the same bits.
+pub fn simd_path() -> &'static str {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if lanes::Avx512::detect().is_some() {
+            return "avx512";
+        }
+        if lanes::Avx2::detect().is_some() {
+            return "avx2";
+        }
+    }
+    "portable"
+}
 
 /// A simulation that went non-finite: where and what, so the user can fix the scene.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -47,18 +69,31 @@ struct Barrier {
     release_at: Option<f64>,
 }
 
+/// Seconds spent in each phase of the steps so far.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PhaseTimes {
+    pub grid: f64,
+    pub density: f64,
+    pub forces: f64,
+    pub integrate: f64,
+}
+
 /// The simulated particles and everything needed to advance them.
 #[derive(Debug)]
 pub struct World<V: Vector> {
-    pos: Vec<V>,
-    /// v^{t−½} once stepping has begun; v^0 before.
-    vel: Vec<V>,
-    acc: Vec<V>,
+    n: usize,
+    /// Positions, velocities (v^{t−½} once stepping has begun, v^0 before) and accelerations,
+    /// one array per component (the third empty in 2D), in cell order. `x`, `v` and `mass`
+    /// carry `LANES` zeros of padding for the solver's lane loops.
+    x: [Vec<f32>; 3],
+    v: [Vec<f32>; 3],
+    a: [Vec<f32>; 3],
     density: Vec<f32>,
     mass: Vec<f32>,
     fluid: Vec<u16>,
     id: Vec<u32>,
-    scratch: Scratch<V>,
+    /// The previous order's arrays, written by the next sort and swapped in.
+    scratch: Sorted,
     grid: Grid<V>,
     solver: Muller2003,
     walls: Boundaries<V>,
@@ -71,42 +106,68 @@ pub struct World<V: Vector> {
     step: u64,
     /// Density and accelerations are those of the current positions.
     forces_fresh: bool,
+    /// Bounding box of the current positions, when the last step computed it.
+    bounds: Option<(V, V)>,
+    timings: PhaseTimes,
+    _dim: PhantomData<V>,
 }
 
+/// Per-particle arrays in the shape `World` keeps them, as sort targets.
 #[derive(Debug, Default)]
-struct Scratch<V> {
-    vectors: Vec<V>,
-    floats: Vec<f32>,
-    shorts: Vec<u16>,
-    ints: Vec<u32>,
+struct Sorted {
+    x: [Vec<f32>; 3],
+    v: [Vec<f32>; 3],
+    mass: Vec<f32>,
+    fluid: Vec<u16>,
+    id: Vec<u32>,
 }
 
 /// Read access to the particles at the current time, in cell order.
 #[derive(Clone, Copy, Debug)]
 pub struct ParticleView<'a, V: Vector> {
-    pub positions: &'a [V],
+    /// Density of each particle at the current time.
     pub densities: &'a [f32],
     pub pressures: &'a [f32],
     pub fluids: &'a [u16],
     pub ids: &'a [u32],
-    vel_half: &'a [V],
-    acc: &'a [V],
+    x: [&'a [f32]; 3],
+    v: [&'a [f32]; 3],
+    a: [&'a [f32]; 3],
     dt: f32,
     started: bool,
+    _dim: PhantomData<V>,
+}
+
+#[inline(always)]
+fn gather<V: Vector>(c: &[&[f32]; 3], i: usize) -> V {
+    let mut p = [0.0f32; 3];
+    for d in 0..V::DIM {
+        p[d] = c[d][i];
+    }
+    V::from_xyz(p)
 }
 
 impl<V: Vector> ParticleView<'_, V> {
     pub fn len(&self) -> usize {
-        self.positions.len()
+        self.ids.len()
     }
     pub fn is_empty(&self) -> bool {
-        self.positions.is_empty()
+        self.ids.is_empty()
+    }
+    #[inline]
+    pub fn position(&self, i: usize) -> V {
+        gather(&self.x, i)
     }
     /// Velocity at the current time: the mean of the two half-step velocities around it.
     #[inline]
     pub fn velocity(&self, i: usize) -> V {
-        velocity_at_t(self.vel_half[i], self.acc[i], self.dt, self.started)
+        velocity_at_t(gather(&self.v, i), gather(&self.a, i), self.dt, self.started)
     }
+}
+
+/// `[&x[0], &x[1], &x[2]]`.
+fn refs(c: &[Vec<f32>; 3]) -> [&[f32]; 3] {
+    [&c[0], &c[1], &c[2]]
 }
 
 impl<V: Vector> World<V> {
@@ -121,15 +182,29 @@ impl<V: Vector> World<V> {
             .collect();
         let h = scene.fluids[0].h;
         let w = &scene.world;
+        let split = |vs: &[[f32; 3]], pad: usize| -> [Vec<f32>; 3] {
+            std::array::from_fn(|d| {
+                if d < V::DIM {
+                    let mut c: Vec<f32> = vs.iter().map(|p| p[d]).collect();
+                    c.resize(n + pad, 0.0);
+                    c
+                } else {
+                    Vec::new()
+                }
+            })
+        };
+        let mut mass: Vec<f32> = init.fluids.iter().map(|&f| scene.fluids[f as usize].particle_mass).collect();
+        mass.resize(n + LANES, 0.0);
         Self {
-            pos: init.positions.iter().map(|&p| V::from_xyz(p)).collect(),
-            vel: init.velocities.iter().map(|&v| V::from_xyz(v)).collect(),
-            acc: vec![V::ZERO; n],
+            n,
+            x: split(&init.positions, LANES),
+            v: split(&init.velocities, LANES),
+            a: std::array::from_fn(|d| if d < V::DIM { vec![0.0; n] } else { Vec::new() }),
             density: vec![0.0; n],
-            mass: init.fluids.iter().map(|&f| scene.fluids[f as usize].particle_mass).collect(),
+            mass,
             fluid: init.fluids,
             id: (0..n as u32).collect(),
-            scratch: Scratch::default(),
+            scratch: Sorted::default(),
             grid: Grid::default(),
             solver: Muller2003::new(Muller2003Kernels::new(V::DIM, h), fluids),
             walls: Boundaries {
@@ -146,14 +221,17 @@ impl<V: Vector> World<V> {
             dt: scene.time.dt,
             step: 0,
             forces_fresh: false,
+            bounds: None,
+            timings: PhaseTimes::default(),
+            _dim: PhantomData,
         }
     }
 
     pub fn len(&self) -> usize {
-        self.pos.len()
+        self.n
     }
     pub fn is_empty(&self) -> bool {
-        self.pos.is_empty()
+        self.n == 0
     }
     /// Steps taken so far.
     pub fn step_index(&self) -> u64 {
@@ -182,19 +260,28 @@ impl<V: Vector> World<V> {
         if self.forces_fresh {
             return;
         }
+        let t0 = Instant::now();
         self.sort_into_cells();
+        let t1 = Instant::now();
+        let n = self.n;
+        self.solver.density(&self.grid, refs(&self.x), &self.mass, &self.fluid, &mut self.density);
+        let t2 = Instant::now();
         let gravity = self.gravity_at(self.time());
-        self.solver.density(&self.grid, &self.pos, &self.mass, &mut self.density);
+        let acc = components(&mut self.a, V::DIM);
         self.solver.accelerations(
             &self.grid,
-            &self.pos,
-            &self.vel,
-            &self.mass,
+            refs(&self.x),
+            refs(&self.v),
             &self.fluid,
             &self.density,
             gravity,
-            &mut self.acc,
+            acc,
+            n,
         );
+        let t3 = Instant::now();
+        self.timings.grid += (t1 - t0).as_secs_f64();
+        self.timings.density += (t2 - t1).as_secs_f64();
+        self.timings.forces += (t3 - t2).as_secs_f64();
         self.forces_fresh = true;
     }
 
@@ -204,7 +291,13 @@ impl<V: Vector> World<V> {
         let t = self.time();
         self.walls.barriers.clear();
         self.walls.barriers.extend(self.barriers.iter().filter(|b| b.release_at.is_none_or(|r| t < r)).map(|b| b.x));
-        let blowup = leapfrog(&mut self.pos, &mut self.vel, &self.acc, self.dt, self.step == 0, &self.walls);
+        let t0 = Instant::now();
+        let (x, v) = (components(&mut self.x, V::DIM), components(&mut self.v, V::DIM));
+        let report = leapfrog(x, v, refs(&self.a), self.n, self.dt, self.step == 0, &self.walls);
+        self.timings.integrate += t0.elapsed().as_secs_f64();
+        let blowup = report.blowup;
+        // Non-finite bounds (a blow-up) would make no grid: let the grid recompute them.
+        self.bounds = (report.bounds.0.is_finite() && report.bounds.1.is_finite()).then_some(report.bounds);
         self.step += 1;
         self.forces_fresh = false;
         match blowup {
@@ -223,43 +316,106 @@ impl<V: Vector> World<V> {
     pub fn view(&mut self) -> ParticleView<'_, V> {
         self.update_forces();
         ParticleView {
-            positions: &self.pos,
             densities: &self.density,
             pressures: self.solver.pressure(),
             fluids: &self.fluid,
             ids: &self.id,
-            vel_half: &self.vel,
-            acc: &self.acc,
+            x: refs(&self.x),
+            v: refs(&self.v),
+            a: refs(&self.a),
             dt: self.dt,
             started: self.step > 0,
+            _dim: PhantomData,
         }
     }
 
-    /// Reorders every per-particle array into the grid's cell order.
+    /// Acceleration of the particle in slot `i` (after `update_forces`).
+    pub fn acceleration(&self, i: usize) -> V {
+        gather(&refs(&self.a), i)
+    }
+
+    /// Mean neighbours (0 < r < h) and mean grid candidates (self included) per particle, at
+    /// the current positions. A diagnostic for benchmarks, not used by the solver.
+    pub fn neighbour_stats(&mut self) -> (f64, f64) {
+        self.update_forces();
+        let h2 = self.solver.kernels.h2;
+        let (x, grid) = (refs(&self.x), &self.grid);
+        let (pairs, candidates) = (0..self.n)
+            .into_par_iter()
+            .map(|i| {
+                let (mut pairs, mut candidates) = (0u64, 0u64);
+                let xi: V = gather(&x, i);
+                grid.for_each_candidate_range(i, |range| {
+                    candidates += range.len() as u64;
+                    for j in range {
+                        let r2 = (xi - gather::<V>(&x, j)).length_squared();
+                        pairs += u64::from(r2 < h2 && r2 > 0.0);
+                    }
+                });
+                (pairs, candidates)
+            })
+            .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
+        let n = self.n.max(1) as f64;
+        (pairs as f64 / n, candidates as f64 / n)
+    }
+
+    /// Seconds spent so far in each phase of the simulation.
+    pub fn timings(&self) -> PhaseTimes {
+        self.timings
+    }
+
+    /// Reorders every per-particle array into the grid's cell order, all in one parallel pass.
     fn sort_into_cells(&mut self) {
-        let order = self.grid.rebuild(&self.pos, self.solver.kernels.h, self.grid_cell_factor);
+        let n = self.n;
+        let order =
+            self.grid.rebuild(refs(&self.x), n, self.bounds.take(), self.solver.kernels.h, self.grid_cell_factor);
         let s = &mut self.scratch;
-        permute(&mut self.pos, order, &mut s.vectors);
-        permute(&mut self.vel, order, &mut s.vectors);
-        permute(&mut self.mass, order, &mut s.floats);
-        permute(&mut self.fluid, order, &mut s.shorts);
-        permute(&mut self.id, order, &mut s.ints);
+        for d in 0..V::DIM {
+            s.x[d].resize(n + LANES, 0.0);
+            s.v[d].resize(n + LANES, 0.0);
+        }
+        s.mass.resize(n + LANES, 0.0);
+        s.fluid.resize(n, 0);
+        s.id.resize(n, 0);
+        let (sx, sv) = (components(&mut s.x, V::DIM), components(&mut s.v, V::DIM));
+        let (smass, sfluid, sid) = (Disjoint::new(&mut s.mass), Disjoint::new(&mut s.fluid), Disjoint::new(&mut s.id));
+        let (x, v, mass, fluid, id) = (refs(&self.x), refs(&self.v), &self.mass, &self.fluid, &self.id);
+        (0..n.div_ceil(CHUNK)).into_par_iter().for_each(|c| {
+            let range = c * CHUNK..((c + 1) * CHUNK).min(n);
+            // SAFETY: every task takes its own chunk of slots, so the ranges are disjoint.
+            unsafe {
+                for d in 0..V::DIM {
+                    let (ox, ov) = (sx[d].range(range.clone()), sv[d].range(range.clone()));
+                    for (o, s) in range.clone().enumerate() {
+                        let from = order[s] as usize;
+                        ox[o] = x[d][from];
+                        ov[o] = v[d][from];
+                    }
+                }
+                let (om, of, oi) = (smass.range(range.clone()), sfluid.range(range.clone()), sid.range(range.clone()));
+                for (o, s) in range.clone().enumerate() {
+                    let from = order[s] as usize;
+                    om[o] = mass[from];
+                    of[o] = fluid[from];
+                    oi[o] = id[from];
+                }
+            }
+        });
+        // The padding past n stays zero: it is never written.
+        std::mem::swap(&mut self.x, &mut s.x);
+        std::mem::swap(&mut self.v, &mut s.v);
+        std::mem::swap(&mut self.mass, &mut s.mass);
+        std::mem::swap(&mut self.fluid, &mut s.fluid);
+        std::mem::swap(&mut self.id, &mut s.id);
     }
 
     /// Approximate bytes of simulation state per particle (for `check` and memory limits).
     pub fn bytes_per_particle() -> usize {
-        let v = std::mem::size_of::<V>();
-        // pos, vel, acc, scratch vector; density, mass, pressure and three force-pass arrays;
-        // fluid, id; grid keys, sorted keys and order; about one cell per particle.
-        4 * v + 6 * 4 + 2 + 4 + 3 * 4 + 4
+        // x, v, a and the sort's copies of x, v; density, mass and its copy; the solver's
+        // pressure and three force-pass arrays; fluid, id and their copies; grid keys, sorted
+        // keys and order; about one cell.
+        5 * V::DIM * 4 + 3 * 4 + 4 * 4 + 2 * (2 + 4) + 3 * 4 + 4
     }
-}
-
-/// `data[s] = data[order[s]]` for all slots, through `scratch` (no allocation once warm).
-fn permute<T: Copy + Send + Sync>(data: &mut Vec<T>, order: &[u32], scratch: &mut Vec<T>) {
-    scratch.clear();
-    scratch.par_extend(order.par_iter().with_min_len(4096).map(|&o| data[o as usize]));
-    std::mem::swap(data, scratch);
 }
 
 #[cfg(test)]
@@ -293,9 +449,10 @@ mod tests {
         world.update_forces();
         let mut sum = V::ZERO;
         let mut scale = 0.0;
-        for (a, m) in world.acc.iter().zip(&world.mass) {
-            sum += *a * *m;
-            scale += (*a * *m).length();
+        for i in 0..world.len() {
+            let f = world.acceleration(i) * world.mass[i];
+            sum += f;
+            scale += f.length();
         }
         (sum, scale)
     }
@@ -318,7 +475,7 @@ mod tests {
         let view = world.view();
         for (i, &id) in view.ids.iter().enumerate() {
             let p = init.positions[id as usize];
-            assert_eq!(view.positions[i], Vec2::new(p[0], p[1]));
+            assert_eq!(view.position(i), Vec2::new(p[0], p[1]));
             assert_eq!(view.fluids[i], init.fluids[id as usize]);
         }
     }

@@ -6,14 +6,23 @@
 //! - f_i^v = μ Σ_j m_j (v_j − v_i)/ρ_j ∇²W_visc(r_ij), with μ = (μ_i + μ_j)/2 between fluids;
 //! - a_i = (f_i^p + f_i^v)/ρ_i + g.
 //!
-//! Both passes are gather loops (each particle sums over its own neighbours, in grid order), so
-//! the result does not depend on how rayon splits the work.
+//! Both passes are gather loops: each particle sums over its own candidates, in grid order, so
+//! the result does not depend on how rayon splits the work. The candidates of a particle are a
+//! few contiguous ranges of the cell-sorted arrays, walked `LANES` at a time without branches
+//! (a lane past the range end or beyond h contributes an exact zero); the lane sums are reduced
+//! by a fixed tree. The loops are written once over [`Lanes`] and run on AVX-512, AVX2+FMA or
+//! portable code, chosen at run time; all three execute the same exactly-rounded operations, so
+//! every machine gets the same bits.
 
 use rayon::prelude::*;
 
 use super::Vector;
+use super::disjoint::Disjoint;
 use super::grid::Grid;
 use super::kernels::Muller2003Kernels;
+
+pub use super::lanes::LANES;
+use super::lanes::{Lanes, dispatch};
 
 /// Particles per parallel task: large enough that task overhead is small.
 pub const CHUNK: usize = 1024;
@@ -52,91 +61,242 @@ impl Muller2003 {
 
     /// Pressure of each particle from the last density pass.
     pub fn pressure(&self) -> &[f32] {
-        &self.pressure
+        &self.pressure[..self.pressure.len().saturating_sub(LANES)]
     }
 
-    /// Summation density into `density`.
-    pub fn density<V: Vector>(&self, grid: &Grid<V>, pos: &[V], mass: &[f32], density: &mut [f32]) {
-        let k = &self.kernels;
-        density.par_chunks_mut(CHUNK).enumerate().for_each(|(c, out)| {
-            for (o, rho) in out.iter_mut().enumerate() {
-                let i = c * CHUNK + o;
-                let xi = pos[i];
-                let mut sum = 0.0f32;
-                grid.for_each_candidate_range(i, |range| {
-                    for j in range {
-                        let d = xi - pos[j];
-                        sum += mass[j] * k.poly6(d.length_squared());
-                    }
-                });
-                *rho = sum;
-            }
-        });
-    }
-
-    /// Accelerations at the current state into `acc`, gravity included.
-    #[allow(clippy::too_many_arguments)]
-    pub fn accelerations<V: Vector>(
+    /// Summation density into `density`, and the per-particle terms of the force pass. `x` and
+    /// `mass` are cell-sorted and padded by `LANES`.
+    pub fn density<V: Vector>(
         &mut self,
         grid: &Grid<V>,
-        pos: &[V],
-        vel: &[V],
+        x: [&[f32]; 3],
         mass: &[f32],
         fluid: &[u16],
-        density: &[f32],
-        gravity: V,
-        acc: &mut [V],
+        density: &mut [f32],
     ) {
-        let n = pos.len();
+        let n = density.len();
         for v in [&mut self.pressure, &mut self.volume, &mut self.pressure_volume, &mut self.viscosity_volume] {
-            v.resize(n, 0.0);
+            v.clear();
+            v.resize(n + LANES, 0.0);
         }
-        let fluids = &self.fluids;
+        // The lane loops read up to LANES past any slot without bounds checks: prove the padding.
+        for d in 0..V::DIM {
+            assert!(x[d].len() >= n + LANES, "unpadded position array");
+        }
+        assert!(mass.len() >= n + LANES, "unpadded mass array");
+        let ctx = DensityCtx {
+            len: n,
+            x,
+            mass,
+            fluids: &self.fluids,
+            h2: self.kernels.h2,
+            poly6: self.kernels.poly6_constant(),
+        };
         (
-            self.pressure.par_chunks_mut(CHUNK),
-            self.volume.par_chunks_mut(CHUNK),
-            self.pressure_volume.par_chunks_mut(CHUNK),
-            self.viscosity_volume.par_chunks_mut(CHUNK),
+            density.par_chunks_mut(CHUNK),
+            self.pressure[..n].par_chunks_mut(CHUNK),
+            self.volume[..n].par_chunks_mut(CHUNK),
+            self.pressure_volume[..n].par_chunks_mut(CHUNK),
+            self.viscosity_volume[..n].par_chunks_mut(CHUNK),
         )
             .into_par_iter()
             .enumerate()
-            .for_each(|(c, (p, vol, pvol, mvol))| {
-                for o in 0..p.len() {
+            .for_each(|(c, (rho, p, vol, pvol, mvol))| {
+                dispatch!(|s| density_chunk(s, &ctx, grid, c * CHUNK, rho));
+                for o in 0..rho.len() {
                     let i = c * CHUNK + o;
-                    let f = &fluids[fluid[i] as usize];
-                    p[o] = f.stiffness * (density[i] - f.rest_density);
-                    vol[o] = mass[i] / density[i];
+                    let f = &ctx.fluids[fluid[i] as usize];
+                    p[o] = f.stiffness * (rho[o] - f.rest_density);
+                    vol[o] = ctx.mass[i] / rho[o];
                     pvol[o] = p[o] * vol[o];
                     mvol[o] = f.viscosity * vol[o];
                 }
             });
+    }
 
+    /// Accelerations of the `n` particles, gravity included, into the components `acc`. `x` and
+    /// `v` are cell-sorted and padded by `LANES`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn accelerations<V: Vector>(
+        &self,
+        grid: &Grid<V>,
+        x: [&[f32]; 3],
+        v: [&[f32]; 3],
+        fluid: &[u16],
+        density: &[f32],
+        gravity: V,
+        acc: [Disjoint<'_, f32>; 3],
+        n: usize,
+    ) {
         let k = &self.kernels;
-        let (pressure, volume, pvolume, mvolume) =
-            (&self.pressure, &self.volume, &self.pressure_volume, &self.viscosity_volume);
-        acc.par_chunks_mut(CHUNK).enumerate().for_each(|(c, out)| {
-            for (o, a) in out.iter_mut().enumerate() {
-                let i = c * CHUNK + o;
-                let (xi, vi, pi) = (pos[i], vel[i], pressure[i]);
-                let mui = fluids[fluid[i] as usize].viscosity;
-                let mut fp = V::ZERO;
-                let mut fv = V::ZERO;
-                grid.for_each_candidate_range(i, |range| {
-                    for j in range {
-                        let d = xi - pos[j];
-                        let r2 = d.length_squared();
-                        // r2 > 0 skips the particle itself (and exact duplicates, whose
-                        // direction is undefined).
-                        if r2 < k.h2 && r2 > 0.0 {
-                            let r = r2.sqrt();
-                            let grad = k.spiky_grad_magnitude(r) / r;
-                            fp += d * ((pi * volume[j] + pvolume[j]) * grad);
-                            fv += (vel[j] - vi) * ((mui * volume[j] + mvolume[j]) * k.visc_laplacian(r));
-                        }
-                    }
-                });
-                *a = (fp + fv) * (0.5 / density[i]) + gravity;
-            }
+        // The lane loops read up to LANES past any slot without bounds checks: prove the padding.
+        for d in 0..V::DIM {
+            assert!(x[d].len() >= n + LANES && v[d].len() >= n + LANES, "unpadded arrays");
+            assert!(acc[d].len() >= n, "short acceleration array");
+        }
+        for a in [&self.volume, &self.pressure_volume, &self.viscosity_volume] {
+            assert!(a.len() >= n + LANES, "unpadded force-pass array");
+        }
+        let ctx = ForceCtx {
+            len: n,
+            x,
+            v,
+            pressure: &self.pressure,
+            volume: &self.volume,
+            pressure_volume: &self.pressure_volume,
+            viscosity_volume: &self.viscosity_volume,
+            fluid,
+            fluids: &self.fluids,
+            density,
+            h: k.h,
+            h2: k.h2,
+            spiky: k.spiky_grad_constant(),
+            visc: k.visc_laplacian_constant(),
+            gravity,
+        };
+        (0..n.div_ceil(CHUNK)).into_par_iter().for_each(|c| {
+            let range = c * CHUNK..((c + 1) * CHUNK).min(n);
+            // SAFETY: every task takes its own chunk of indices, so the ranges are disjoint.
+            let mut out: [&mut [f32]; 3] =
+                std::array::from_fn(|d| if d < V::DIM { unsafe { acc[d].range(range.clone()) } } else { &mut [] });
+            dispatch!(|s| force_chunk(s, &ctx, grid, range.start, &mut out));
         });
+    }
+}
+
+struct DensityCtx<'a> {
+    /// Particle count; every array below holds `len + LANES` values.
+    len: usize,
+    x: [&'a [f32]; 3],
+    mass: &'a [f32],
+    fluids: &'a [FluidConstants],
+    h2: f32,
+    /// The poly6 normalisation C.
+    poly6: f32,
+}
+
+struct ForceCtx<'a, V> {
+    /// Particle count; every array below holds `len + LANES` values.
+    len: usize,
+    x: [&'a [f32]; 3],
+    v: [&'a [f32]; 3],
+    pressure: &'a [f32],
+    volume: &'a [f32],
+    pressure_volume: &'a [f32],
+    viscosity_volume: &'a [f32],
+    fluid: &'a [u16],
+    fluids: &'a [FluidConstants],
+    density: &'a [f32],
+    h: f32,
+    h2: f32,
+    /// Normalisation constants of ∇W_spiky and ∇²W_visc.
+    spiky: f32,
+    visc: f32,
+    gravity: V,
+}
+
+#[inline(always)]
+fn density_chunk<V: Vector, L: Lanes>(s: L, ctx: &DensityCtx<'_>, grid: &Grid<V>, first: usize, out: &mut [f32]) {
+    let h2 = s.splat(ctx.h2);
+    let (x, mass) = (ctx.x, ctx.mass);
+    let mut cell = u32::MAX;
+    let mut ranges = grid.candidate_ranges(first);
+    for (o, rho) in out.iter_mut().enumerate() {
+        let i = first + o;
+        // Particles of one cell share their candidates.
+        if grid.cell_of(i) != cell {
+            cell = grid.cell_of(i);
+            ranges = grid.candidate_ranges(i);
+        }
+        let xi: [L::F; 3] = std::array::from_fn(|d| s.splat(if d < V::DIM { x[d][i] } else { 0.0 }));
+        let mut acc = s.splat(0.0);
+        for &(start, end) in ranges.as_slice() {
+            // One bounds check per range; the loads below stay inside the padded arrays.
+            assert!(end as usize <= ctx.len);
+            let mut c = start as usize;
+            while c < end as usize {
+                let mut r2 = s.splat(0.0);
+                for d in 0..V::DIM {
+                    // SAFETY: c < end <= len, and every array holds len + LANES values.
+                    let t = s.sub(xi[d], unsafe { s.load(x[d], c) });
+                    r2 = s.mul_add(t, t, r2);
+                }
+                let w = s.sub(h2, r2);
+                // SAFETY: as above.
+                let term = s.mul(s.mul(s.mul(w, w), w), unsafe { s.load(mass, c) });
+                let ok = s.and(s.first(end - c as u32), s.lt(r2, h2));
+                acc = s.add(acc, s.keep(term, ok));
+                c += LANES;
+            }
+        }
+        *rho = ctx.poly6 * s.sum(acc);
+    }
+}
+
+#[inline(always)]
+fn force_chunk<V: Vector, L: Lanes>(
+    s: L,
+    ctx: &ForceCtx<'_, V>,
+    grid: &Grid<V>,
+    first: usize,
+    out: &mut [&mut [f32]; 3],
+) {
+    let (h, h2, zero) = (s.splat(ctx.h), s.splat(ctx.h2), s.splat(0.0));
+    let (x, v) = (ctx.x, ctx.v);
+    let mut cell = u32::MAX;
+    let mut ranges = grid.candidate_ranges(first);
+    for o in 0..out[0].len() {
+        let i = first + o;
+        if grid.cell_of(i) != cell {
+            cell = grid.cell_of(i);
+            ranges = grid.candidate_ranges(i);
+        }
+        let xi: [L::F; 3] = std::array::from_fn(|d| s.splat(if d < V::DIM { x[d][i] } else { 0.0 }));
+        let vi: [L::F; 3] = std::array::from_fn(|d| s.splat(if d < V::DIM { v[d][i] } else { 0.0 }));
+        let pi = s.splat(ctx.pressure[i]);
+        let mui = s.splat(ctx.fluids[ctx.fluid[i] as usize].viscosity);
+        let mut ap = [zero; 3];
+        let mut av = [zero; 3];
+        for &(start, end) in ranges.as_slice() {
+            // One bounds check per range; the loads below stay inside the padded arrays.
+            assert!(end as usize <= ctx.len);
+            let mut c = start as usize;
+            while c < end as usize {
+                let mut dx = [zero; 3];
+                let mut r2 = zero;
+                for d in 0..V::DIM {
+                    // SAFETY: c < end <= len, and every array holds len + LANES values.
+                    dx[d] = s.sub(xi[d], unsafe { s.load(x[d], c) });
+                    r2 = s.mul_add(dx[d], dx[d], r2);
+                }
+                // r2 > 0 skips the particle itself (and exact duplicates, whose direction is
+                // undefined).
+                let ok = s.and(s.and(s.first(end - c as u32), s.lt(r2, h2)), s.lt(zero, r2));
+                // Many chunks of a 3D neighbourhood hold no neighbour: skip their sqrt and
+                // division. They would only add exact zeros, so the bits do not change.
+                if s.any(ok) {
+                    let r = s.sqrt(r2);
+                    let q = s.sub(h, r);
+                    // SAFETY: as above.
+                    let (vol, pvol, mvol) = unsafe {
+                        (s.load(ctx.volume, c), s.load(ctx.pressure_volume, c), s.load(ctx.viscosity_volume, c))
+                    };
+                    let fp = s.keep(s.mul(s.mul_add(pi, vol, pvol), s.div(s.mul(q, q), r)), ok);
+                    let fv = s.keep(s.mul(s.mul_add(mui, vol, mvol), q), ok);
+                    for d in 0..V::DIM {
+                        // SAFETY: as above.
+                        let vj = unsafe { s.load(v[d], c) };
+                        ap[d] = s.mul_add(fp, dx[d], ap[d]);
+                        av[d] = s.mul_add(fv, s.sub(vj, vi[d]), av[d]);
+                    }
+                }
+                c += LANES;
+            }
+        }
+        let scale = 0.5 / ctx.density[i];
+        let g = ctx.gravity.to_xyz();
+        for d in 0..V::DIM {
+            out[d][o] = (ctx.spiky * s.sum(ap[d]) + ctx.visc * s.sum(av[d])) * scale + g[d];
+        }
     }
 }

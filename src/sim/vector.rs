@@ -41,6 +41,10 @@ pub trait Vector:
     fn min_by_axis(self, rhs: Self) -> Self;
     fn max_by_axis(self, rhs: Self) -> Self;
     fn is_finite(self) -> bool;
+    /// Every component equal to `x`.
+    fn splat_xyz(x: f32) -> Self {
+        Self::from_xyz([x; 3])
+    }
     /// Takes the first `DIM` components; the scene stores every vector with z = 0 in 2D.
     fn from_xyz(xyz: [f32; 3]) -> Self;
     /// Pads with z = 0 in 2D, so the renderer and the dumps see one shape.

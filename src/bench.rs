@@ -1,0 +1,179 @@
+//! `liquidlight bench`: benchmarks run as child processes of this binary and timed from outside,
+//! so each figure is what a user would see running the command, startup included, and each run
+//! has its own peak memory.
+
+use std::path::Path;
+use std::process::Command;
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+
+/// One benchmarked command: a scene, extra `render` arguments, thread counts.
+struct Case {
+    scene: &'static str,
+    extra: &'static [&'static str],
+    threads: &'static [u16],
+    /// `--duration` in quick mode (CI), so the whole quick run takes seconds.
+    quick_duration: &'static str,
+}
+
+const CASES: &[Case] = &[
+    Case { scene: "bench/block_2d_100k", extra: &[], threads: &[1, 2], quick_duration: "0.0025" },
+    Case { scene: "bench/block_3d_100k", extra: &[], threads: &[1, 2], quick_duration: "0.007" },
+    Case { scene: "bench/block_2d_1m", extra: &[], threads: &[2], quick_duration: "0.000168" },
+    Case {
+        scene: "dam_break_2d",
+        extra: &["--gif", "{tmp}/out.gif", "--out", "{tmp}/frames"],
+        threads: &[2],
+        quick_duration: "1",
+    },
+    Case {
+        scene: "falling_block_3d",
+        extra: &["--gif", "{tmp}/out.gif", "--out", "{tmp}/frames"],
+        threads: &[2],
+        quick_duration: "0.3",
+    },
+];
+
+/// Options of `liquidlight bench --speed`.
+#[derive(Debug, Clone)]
+pub struct SpeedOptions {
+    /// Runs per case; the table shows medians.
+    pub reps: usize,
+    /// Short runs for CI: a check that the bench works, not a measurement.
+    pub quick: bool,
+}
+
+/// One measured run of a case.
+#[derive(Debug, Clone)]
+struct Run {
+    wall_s: f64,
+    json: serde_json::Value,
+}
+
+impl Run {
+    fn f(&self, key: &str) -> f64 {
+        self.json.get(key).and_then(serde_json::Value::as_f64).unwrap_or(f64::NAN)
+    }
+}
+
+/// Runs the speed benchmark and returns its report as Markdown.
+pub fn speed(opts: &SpeedOptions) -> Result<String> {
+    let exe = std::env::current_exe().context("cannot find this executable to run the benchmark")?;
+    let tmp = std::env::temp_dir().join(format!("liquidlight-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
+    let mut rows = Vec::new();
+    let mut speedups = Vec::new();
+    for case in CASES {
+        let mut per_thread = Vec::new();
+        for &threads in case.threads {
+            let mut runs = Vec::new();
+            for rep in 0..opts.reps.max(1) {
+                eprintln!("bench: {} on {threads} thread(s), run {}/{}", case.scene, rep + 1, opts.reps.max(1));
+                runs.push(run_case(&exe, &tmp, case, threads, opts.quick)?);
+            }
+            runs.sort_by(|a, b| a.wall_s.total_cmp(&b.wall_s));
+            let median = runs[runs.len() / 2].clone();
+            per_thread.push((threads, median.clone()));
+            rows.push(row(case.scene, threads, &median, runs.len()));
+        }
+        if let [(1, one), (2, two), ..] = per_thread.as_slice() {
+            speedups.push(format!("| {} | {:.2}× |", case.scene, one.wall_s / two.wall_s));
+        }
+    }
+    let _ = std::fs::remove_dir_all(&tmp);
+    let mut out = String::new();
+    out.push_str(&format!(
+        "Machine: {} logical CPUs; lane loops run as {}.{}\n\n",
+        std::thread::available_parallelism().map_or(0, |n| n.get()),
+        crate::sim::simd_path(),
+        if opts.quick { " QUICK MODE: short runs, not a measurement." } else { "" }
+    ));
+    out.push_str(&format!(
+        "Medians of {} runs per row, each a whole `liquidlight render` process timed from outside.\n\n",
+        opts.reps.max(1)
+    ));
+    out.push_str("| scene | threads | particles | neighbours | candidates | steps | wall s | M particle-steps/s | ns per pair | grid / density / forces / integrate / render / encode % | peak RSS | bytes per particle |\n");
+    out.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    for r in rows {
+        out.push_str(&r);
+        out.push('\n');
+    }
+    if !speedups.is_empty() {
+        out.push_str("\n| scene | speed-up, 1 → 2 threads (wall) |\n|---|---|\n");
+        for s in speedups {
+            out.push_str(&s);
+            out.push('\n');
+        }
+    }
+    out.push_str(
+        "\nparticle-steps/s: particles × steps / process wall time. ns per pair: simulation time per \
+         neighbour pair (r < h), all threads together. Shares: of the process wall time; encoding runs \
+         on its own thread, beside the simulation. Peak RSS: the process's VmHWM.\n",
+    );
+    Ok(out)
+}
+
+fn run_case(exe: &Path, tmp: &Path, case: &Case, threads: u16, quick: bool) -> Result<Run> {
+    let json_path = tmp.join("summary.json");
+    let _ = std::fs::remove_file(&json_path);
+    let mut cmd = Command::new(exe);
+    cmd.args(["render", case.scene, "--quiet", "--threads", &threads.to_string()]);
+    cmd.arg("--summary-json").arg(&json_path);
+    let tmp_s = tmp.to_string_lossy();
+    for a in case.extra {
+        cmd.arg(a.replace("{tmp}", &tmp_s));
+    }
+    if quick {
+        cmd.args(["--duration", case.quick_duration]);
+    }
+    let start = Instant::now();
+    let status = cmd.status().with_context(|| format!("cannot run {}", exe.display()))?;
+    let wall_s = start.elapsed().as_secs_f64();
+    if !status.success() {
+        bail!("benchmark run of {} failed ({status})", case.scene);
+    }
+    let text = std::fs::read_to_string(&json_path).with_context(|| format!("reading {}", json_path.display()))?;
+    let json = serde_json::from_str(&text).context("parsing the run summary")?;
+    Ok(Run { wall_s, json })
+}
+
+fn row(scene: &str, threads: u16, r: &Run, _reps: usize) -> String {
+    let (n, steps) = (r.f("particles"), r.f("steps"));
+    let inner_wall = r.f("wall_s");
+    let pct = |k: &str| 100.0 * r.f(k) / inner_wall;
+    let pairs = n * steps * r.f("neighbours");
+    let rss = r.f("peak_rss_bytes");
+    format!(
+        "| {scene} | {threads} | {n:.0} | {:.1} | {:.1} | {steps:.0} | {:.2} | {:.2} | {:.2} | {:.0} / {:.0} / {:.0} / {:.0} / {:.0} / {:.0} | {:.0} MB | {:.0} |",
+        r.f("neighbours"),
+        r.f("candidates"),
+        r.wall_s,
+        n * steps / r.wall_s / 1e6,
+        r.f("simulate_s") / pairs * 1e9,
+        pct("grid_s"),
+        pct("density_s"),
+        pct("forces_s"),
+        pct("integrate_s"),
+        pct("render_s"),
+        pct("encode_s"),
+        rss / 1e6,
+        rss / n,
+    )
+}
+
+/// Peak resident memory of this process (Linux `VmHWM`), if known.
+pub fn peak_rss_bytes() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
+}
+
+/// Where `bench` writes its report when asked to.
+pub fn write_report(path: &Path, text: &str) -> Result<()> {
+    let mut f = crate::output::AtomicFile::create(path)?;
+    std::io::Write::write_all(&mut f, text.as_bytes()).with_context(|| format!("writing {}", path.display()))?;
+    f.commit()?;
+    Ok(())
+}

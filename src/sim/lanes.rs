@@ -1,0 +1,389 @@
+//! Sixteen f32 lanes with three backends: AVX-512 (one zmm register), AVX2 + FMA (two ymm) and
+//! portable Rust (an array). The solver's loops are written once, generic over [`Lanes`], and the
+//! backend is chosen at run time. Every operation is exactly rounded on every backend (fused
+//! multiply-add, IEEE sqrt and division, the same pairwise tree for the horizontal sum), so all
+//! three give the same bits and results never depend on the machine.
+
+pub const LANES: usize = 16;
+
+/// The lane operations the SPH loops need.
+///
+/// # Safety
+/// Implementations may only be constructed where their instructions exist (see `detect`).
+pub unsafe trait Lanes: Copy + Send + Sync {
+    type F: Copy;
+    type M: Copy;
+    fn splat(self, x: f32) -> Self::F;
+    /// Sixteen values from `s[at..at + 16]`.
+    ///
+    /// # Safety
+    /// `at + 16 <= s.len()`.
+    unsafe fn load(self, s: &[f32], at: usize) -> Self::F;
+    fn add(self, a: Self::F, b: Self::F) -> Self::F;
+    fn sub(self, a: Self::F, b: Self::F) -> Self::F;
+    fn mul(self, a: Self::F, b: Self::F) -> Self::F;
+    fn div(self, a: Self::F, b: Self::F) -> Self::F;
+    fn sqrt(self, a: Self::F) -> Self::F;
+    /// a · b + c with one rounding.
+    fn mul_add(self, a: Self::F, b: Self::F, c: Self::F) -> Self::F;
+    fn lt(self, a: Self::F, b: Self::F) -> Self::M;
+    fn and(self, a: Self::M, b: Self::M) -> Self::M;
+    fn any(self, m: Self::M) -> bool;
+    /// `a` where `m` is set, +0 elsewhere.
+    fn keep(self, a: Self::F, m: Self::M) -> Self::F;
+    /// Lanes `l < n`.
+    fn first(self, n: u32) -> Self::M;
+    /// ((l0 + l8) + (l4 + l12)) + … : the pairwise tree halving 16 → 8 → 4 → 2 → 1.
+    fn sum(self, a: Self::F) -> f32;
+}
+
+/// Lane l holds l: compared with a count, it masks a partial chunk.
+const IOTA: [f32; LANES] = {
+    let mut a = [0.0; LANES];
+    let mut l = 0;
+    while l < LANES {
+        a[l] = l as f32;
+        l += 1;
+    }
+    a
+};
+
+/// Plain Rust, any CPU.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Portable;
+
+#[inline(always)]
+fn zip(a: [f32; LANES], b: [f32; LANES], f: impl Fn(f32, f32) -> f32) -> [f32; LANES] {
+    std::array::from_fn(|l| f(a[l], b[l]))
+}
+
+// SAFETY: uses no special instructions.
+unsafe impl Lanes for Portable {
+    type F = [f32; LANES];
+    type M = [bool; LANES];
+    #[inline(always)]
+    fn splat(self, x: f32) -> Self::F {
+        [x; LANES]
+    }
+    #[inline(always)]
+    unsafe fn load(self, s: &[f32], at: usize) -> Self::F {
+        s[at..at + LANES].try_into().expect("16 values")
+    }
+    #[inline(always)]
+    fn add(self, a: Self::F, b: Self::F) -> Self::F {
+        zip(a, b, |x, y| x + y)
+    }
+    #[inline(always)]
+    fn sub(self, a: Self::F, b: Self::F) -> Self::F {
+        zip(a, b, |x, y| x - y)
+    }
+    #[inline(always)]
+    fn mul(self, a: Self::F, b: Self::F) -> Self::F {
+        zip(a, b, |x, y| x * y)
+    }
+    #[inline(always)]
+    fn div(self, a: Self::F, b: Self::F) -> Self::F {
+        zip(a, b, |x, y| x / y)
+    }
+    #[inline(always)]
+    fn sqrt(self, a: Self::F) -> Self::F {
+        a.map(f32::sqrt)
+    }
+    #[inline(always)]
+    fn mul_add(self, a: Self::F, b: Self::F, c: Self::F) -> Self::F {
+        std::array::from_fn(|l| a[l].mul_add(b[l], c[l]))
+    }
+    #[inline(always)]
+    fn lt(self, a: Self::F, b: Self::F) -> Self::M {
+        std::array::from_fn(|l| a[l] < b[l])
+    }
+    #[inline(always)]
+    fn and(self, a: Self::M, b: Self::M) -> Self::M {
+        std::array::from_fn(|l| a[l] & b[l])
+    }
+    #[inline(always)]
+    fn any(self, m: Self::M) -> bool {
+        m.iter().any(|&b| b)
+    }
+    #[inline(always)]
+    fn keep(self, a: Self::F, m: Self::M) -> Self::F {
+        std::array::from_fn(|l| if m[l] { a[l] } else { 0.0 })
+    }
+    #[inline(always)]
+    fn first(self, n: u32) -> Self::M {
+        std::array::from_fn(|l| (l as u32) < n)
+    }
+    #[inline(always)]
+    fn sum(self, mut a: Self::F) -> f32 {
+        let mut w = LANES;
+        while w > 1 {
+            w /= 2;
+            for l in 0..w {
+                a[l] += a[l + w];
+            }
+        }
+        a[0]
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+pub use x86::{Avx2, Avx512};
+
+#[cfg(target_arch = "x86_64")]
+mod x86 {
+    use std::arch::x86_64::*;
+
+    use super::{IOTA, LANES, Lanes};
+
+    /// AVX-512 F/VL/DQ/BW with FMA: one zmm register, masks in k registers.
+    #[derive(Clone, Copy, Debug)]
+    pub struct Avx512(());
+
+    impl Avx512 {
+        /// Only where the CPU has the instructions.
+        pub fn detect() -> Option<Self> {
+            (is_x86_feature_detected!("avx512f")
+                && is_x86_feature_detected!("avx512vl")
+                && is_x86_feature_detected!("avx512dq")
+                && is_x86_feature_detected!("avx512bw")
+                && is_x86_feature_detected!("fma"))
+            .then_some(Avx512(()))
+        }
+    }
+
+    // SAFETY: an Avx512 value only exists after `detect` found the instructions; every method
+    // is inlined into a function compiled with these features (see `dispatch!`).
+    unsafe impl Lanes for Avx512 {
+        type F = __m512;
+        type M = __mmask16;
+        #[inline(always)]
+        fn splat(self, x: f32) -> Self::F {
+            unsafe { _mm512_set1_ps(x) }
+        }
+        #[inline(always)]
+        unsafe fn load(self, s: &[f32], at: usize) -> Self::F {
+            debug_assert!(at + LANES <= s.len());
+            unsafe { _mm512_loadu_ps(s.as_ptr().add(at)) }
+        }
+        #[inline(always)]
+        fn add(self, a: Self::F, b: Self::F) -> Self::F {
+            unsafe { _mm512_add_ps(a, b) }
+        }
+        #[inline(always)]
+        fn sub(self, a: Self::F, b: Self::F) -> Self::F {
+            unsafe { _mm512_sub_ps(a, b) }
+        }
+        #[inline(always)]
+        fn mul(self, a: Self::F, b: Self::F) -> Self::F {
+            unsafe { _mm512_mul_ps(a, b) }
+        }
+        #[inline(always)]
+        fn div(self, a: Self::F, b: Self::F) -> Self::F {
+            unsafe { _mm512_div_ps(a, b) }
+        }
+        #[inline(always)]
+        fn sqrt(self, a: Self::F) -> Self::F {
+            unsafe { _mm512_sqrt_ps(a) }
+        }
+        #[inline(always)]
+        fn mul_add(self, a: Self::F, b: Self::F, c: Self::F) -> Self::F {
+            unsafe { _mm512_fmadd_ps(a, b, c) }
+        }
+        #[inline(always)]
+        fn lt(self, a: Self::F, b: Self::F) -> Self::M {
+            unsafe { _mm512_cmp_ps_mask::<_CMP_LT_OQ>(a, b) }
+        }
+        #[inline(always)]
+        fn and(self, a: Self::M, b: Self::M) -> Self::M {
+            a & b
+        }
+        #[inline(always)]
+        fn any(self, m: Self::M) -> bool {
+            m != 0
+        }
+        #[inline(always)]
+        fn keep(self, a: Self::F, m: Self::M) -> Self::F {
+            unsafe { _mm512_maskz_mov_ps(m, a) }
+        }
+        #[inline(always)]
+        fn first(self, n: u32) -> Self::M {
+            if n >= LANES as u32 { u16::MAX } else { ((1u32 << n) - 1) as u16 }
+        }
+        #[inline(always)]
+        fn sum(self, a: Self::F) -> f32 {
+            unsafe {
+                let lo = _mm512_castps512_ps256(a);
+                let hi = _mm512_extractf32x8_ps::<1>(a);
+                let s8 = _mm256_add_ps(lo, hi); // l + (l + 8)
+                let s4 = _mm_add_ps(_mm256_castps256_ps128(s8), _mm256_extractf128_ps::<1>(s8)); // + 4
+                let s2 = _mm_add_ps(s4, _mm_movehl_ps(s4, s4)); // + 2
+                let s1 = _mm_add_ss(s2, _mm_movehdup_ps(s2)); // + 1
+                _mm_cvtss_f32(s1)
+            }
+        }
+    }
+
+    /// AVX2 with FMA: two ymm registers per 16 lanes, masks as all-ones lanes.
+    #[derive(Clone, Copy, Debug)]
+    pub struct Avx2(());
+
+    impl Avx2 {
+        pub fn detect() -> Option<Self> {
+            (is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma")).then_some(Avx2(()))
+        }
+    }
+
+    #[derive(Clone, Copy, Debug)]
+    pub struct Pair(__m256, __m256);
+
+    // SAFETY: as for Avx512, with the AVX2 and FMA features.
+    unsafe impl Lanes for Avx2 {
+        type F = Pair;
+        type M = Pair;
+        #[inline(always)]
+        fn splat(self, x: f32) -> Self::F {
+            unsafe { Pair(_mm256_set1_ps(x), _mm256_set1_ps(x)) }
+        }
+        #[inline(always)]
+        unsafe fn load(self, s: &[f32], at: usize) -> Self::F {
+            debug_assert!(at + LANES <= s.len());
+            unsafe {
+                let p = s.as_ptr().add(at);
+                Pair(_mm256_loadu_ps(p), _mm256_loadu_ps(p.add(8)))
+            }
+        }
+        #[inline(always)]
+        fn add(self, a: Self::F, b: Self::F) -> Self::F {
+            unsafe { Pair(_mm256_add_ps(a.0, b.0), _mm256_add_ps(a.1, b.1)) }
+        }
+        #[inline(always)]
+        fn sub(self, a: Self::F, b: Self::F) -> Self::F {
+            unsafe { Pair(_mm256_sub_ps(a.0, b.0), _mm256_sub_ps(a.1, b.1)) }
+        }
+        #[inline(always)]
+        fn mul(self, a: Self::F, b: Self::F) -> Self::F {
+            unsafe { Pair(_mm256_mul_ps(a.0, b.0), _mm256_mul_ps(a.1, b.1)) }
+        }
+        #[inline(always)]
+        fn div(self, a: Self::F, b: Self::F) -> Self::F {
+            unsafe { Pair(_mm256_div_ps(a.0, b.0), _mm256_div_ps(a.1, b.1)) }
+        }
+        #[inline(always)]
+        fn sqrt(self, a: Self::F) -> Self::F {
+            unsafe { Pair(_mm256_sqrt_ps(a.0), _mm256_sqrt_ps(a.1)) }
+        }
+        #[inline(always)]
+        fn mul_add(self, a: Self::F, b: Self::F, c: Self::F) -> Self::F {
+            unsafe { Pair(_mm256_fmadd_ps(a.0, b.0, c.0), _mm256_fmadd_ps(a.1, b.1, c.1)) }
+        }
+        #[inline(always)]
+        fn lt(self, a: Self::F, b: Self::F) -> Self::M {
+            unsafe { Pair(_mm256_cmp_ps::<_CMP_LT_OQ>(a.0, b.0), _mm256_cmp_ps::<_CMP_LT_OQ>(a.1, b.1)) }
+        }
+        #[inline(always)]
+        fn and(self, a: Self::M, b: Self::M) -> Self::M {
+            unsafe { Pair(_mm256_and_ps(a.0, b.0), _mm256_and_ps(a.1, b.1)) }
+        }
+        #[inline(always)]
+        fn any(self, m: Self::M) -> bool {
+            unsafe { _mm256_movemask_ps(_mm256_or_ps(m.0, m.1)) != 0 }
+        }
+        #[inline(always)]
+        fn keep(self, a: Self::F, m: Self::M) -> Self::F {
+            unsafe { Pair(_mm256_and_ps(a.0, m.0), _mm256_and_ps(a.1, m.1)) }
+        }
+        #[inline(always)]
+        fn first(self, n: u32) -> Self::M {
+            unsafe {
+                let n = _mm256_set1_ps(n.min(LANES as u32) as f32);
+                let lo = _mm256_loadu_ps(IOTA.as_ptr());
+                let hi = _mm256_loadu_ps(IOTA.as_ptr().add(8));
+                Pair(_mm256_cmp_ps::<_CMP_LT_OQ>(lo, n), _mm256_cmp_ps::<_CMP_LT_OQ>(hi, n))
+            }
+        }
+        #[inline(always)]
+        fn sum(self, a: Self::F) -> f32 {
+            unsafe {
+                let s8 = _mm256_add_ps(a.0, a.1); // l + (l + 8)
+                let s4 = _mm_add_ps(_mm256_castps256_ps128(s8), _mm256_extractf128_ps::<1>(s8));
+                let s2 = _mm_add_ps(s4, _mm_movehl_ps(s4, s4));
+                let s1 = _mm_add_ss(s2, _mm_movehdup_ps(s2));
+                _mm_cvtss_f32(s1)
+            }
+        }
+    }
+}
+
+/// Calls `$body` (a generic closure-like block using `$s: impl Lanes`) with the best backend this
+/// CPU has, inside a function compiled for that backend's instructions.
+macro_rules! dispatch {
+    (|$s:ident| $body:expr) => {{
+        #[cfg(target_arch = "x86_64")]
+        {
+            #[target_feature(enable = "avx512f,avx512vl,avx512dq,avx512bw,fma,avx2")]
+            unsafe fn on_avx512<R>(f: impl FnOnce() -> R) -> R {
+                f()
+            }
+            #[target_feature(enable = "avx2,fma")]
+            unsafe fn on_avx2<R>(f: impl FnOnce() -> R) -> R {
+                f()
+            }
+            if let Some($s) = $crate::sim::lanes::Avx512::detect() {
+                // SAFETY: detect() found the features this function is compiled for.
+                unsafe { on_avx512(|| $body) }
+            } else if let Some($s) = $crate::sim::lanes::Avx2::detect() {
+                // SAFETY: as above.
+                unsafe { on_avx2(|| $body) }
+            } else {
+                let $s = $crate::sim::lanes::Portable;
+                $body
+            }
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            let $s = $crate::sim::lanes::Portable;
+            $body
+        }
+    }};
+}
+pub(crate) use dispatch;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every backend this machine has gives the same bits as the portable one.
+    fn agree<L: Lanes>(s: L) {
+        let a: Vec<f32> = (0..32).map(|i| (i as f32 * 0.37).sin() * 3.0 + 0.1).collect();
+        let b: Vec<f32> = (0..32).map(|i| (i as f32 * 1.91).cos() * 2.0 + 2.5).collect();
+        let p = Portable;
+        for at in [0, 7, 16] {
+            // SAFETY: at + 16 <= 32.
+            let (x, y) = unsafe { (s.load(&a, at), s.load(&b, at)) };
+            let (px, py) = unsafe { (p.load(&a, at), p.load(&b, at)) };
+            let got =
+                s.sum(s.keep(s.mul_add(s.div(s.sqrt(y), x), s.sub(x, y), s.mul(x, x)), s.and(s.lt(x, y), s.first(11))));
+            let want = p.sum(p.keep(
+                p.mul_add(p.div(p.sqrt(py), px), p.sub(px, py), p.mul(px, px)),
+                p.and(p.lt(px, py), p.first(11)),
+            ));
+            assert_eq!(got.to_bits(), want.to_bits(), "at {at}");
+            assert!(!s.any(s.lt(x, s.splat(-100.0))));
+            assert!(s.any(s.first(1)));
+            assert_eq!(s.sum(s.add(x, s.splat(1.0))).to_bits(), p.sum(p.add(px, p.splat(1.0))).to_bits());
+        }
+    }
+
+    #[test]
+    fn backends_agree_bit_for_bit() {
+        dispatch!(|s| agree(s));
+        agree(Portable);
+    }
+
+    #[test]
+    fn tree_sum() {
+        let v: [f32; LANES] = std::array::from_fn(|l| l as f32);
+        assert_eq!(Portable.sum(v), 120.0);
+        assert_eq!(Portable.sum(Portable.keep(v, Portable.first(3))), 3.0);
+    }
+}

@@ -58,3 +58,34 @@ fn falling_block_3d_is_bit_identical_across_thread_counts() {
     // 8000 particles (8 chunks), depth-sorted splats.
     assert_same_bits("falling_block_3d", "0.2", 7);
 }
+
+/// Runs `scene` with the lane loops capped at `simd` and returns its CSV dumps.
+fn dumps_with_simd(scene: &str, duration: &str, simd: &str) -> Vec<(String, Vec<u8>)> {
+    let out = Path::new(env!("CARGO_TARGET_TMPDIR")).join("simd").join(format!("{scene}-{simd}"));
+    let _ = std::fs::remove_dir_all(&out);
+    let status = Command::new(env!("CARGO_BIN_EXE_liquidlight"))
+        .env("LIQUIDLIGHT_SIMD", simd)
+        .args(["render", scene, "--quiet", "--no-png", "--duration", duration, "--dump-csv"])
+        .arg(&out)
+        .status()
+        .expect("run liquidlight");
+    assert!(status.success());
+    files(&out)
+}
+
+#[test]
+fn every_simd_backend_gives_the_same_bits() {
+    // Each backend this machine lacks falls back to the next one down, so on any machine the
+    // comparison is at least portable against itself and, where the CPU has them, AVX2 and
+    // AVX-512 against portable.
+    for (scene, duration) in [("dam_break_2d", "0.3"), ("falling_block_3d", "0.05")] {
+        let portable = dumps_with_simd(scene, duration, "portable");
+        for simd in ["avx2", "avx512"] {
+            let other = dumps_with_simd(scene, duration, simd);
+            assert_eq!(portable.len(), other.len());
+            for ((name, a), (_, b)) in portable.iter().zip(&other) {
+                assert!(a == b, "{scene}: {name} differs between portable and {simd}");
+            }
+        }
+    }
+}

@@ -314,12 +314,31 @@ mod x86 {
     }
 }
 
+/// Which backends may run: all the CPU has, unless `LIQUIDLIGHT_SIMD` (`portable`, `avx2` or
+/// `avx512`) caps the choice (for tests, and to rule out a CPU problem). Read once.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Cap {
+    Portable,
+    Avx2,
+    Avx512,
+}
+
+pub fn cap() -> Cap {
+    static CAP: std::sync::OnceLock<Cap> = std::sync::OnceLock::new();
+    *CAP.get_or_init(|| match std::env::var("LIQUIDLIGHT_SIMD").as_deref() {
+        Ok("portable") => Cap::Portable,
+        Ok("avx2") => Cap::Avx2,
+        _ => Cap::Avx512,
+    })
+}
+
 /// Calls `$body` (a generic closure-like block using `$s: impl Lanes`) with the best backend this
-/// CPU has, inside a function compiled for that backend's instructions.
+/// CPU has (within [`cap`]), inside a function compiled for that backend's instructions.
 macro_rules! dispatch {
     (|$s:ident| $body:expr) => {{
         #[cfg(target_arch = "x86_64")]
         {
+            let cap = $crate::sim::lanes::cap();
             #[target_feature(enable = "avx512f,avx512vl,avx512dq,avx512bw,fma,avx2")]
             unsafe fn on_avx512<R>(f: impl FnOnce() -> R) -> R {
                 f()
@@ -328,10 +347,11 @@ macro_rules! dispatch {
             unsafe fn on_avx2<R>(f: impl FnOnce() -> R) -> R {
                 f()
             }
-            if let Some($s) = $crate::sim::lanes::Avx512::detect() {
+            if let Some($s) = $crate::sim::lanes::Avx512::detect().filter(|_| cap >= $crate::sim::lanes::Cap::Avx512) {
                 // SAFETY: detect() found the features this function is compiled for.
                 unsafe { on_avx512(|| $body) }
-            } else if let Some($s) = $crate::sim::lanes::Avx2::detect() {
+            } else if let Some($s) = $crate::sim::lanes::Avx2::detect().filter(|_| cap >= $crate::sim::lanes::Cap::Avx2)
+            {
                 // SAFETY: as above.
                 unsafe { on_avx2(|| $body) }
             } else {

@@ -37,10 +37,10 @@ use crate::scene::Scene;
 pub fn simd_path() -> &'static str {
     #[cfg(target_arch = "x86_64")]
     {
-        if lanes::Avx512::detect().is_some() {
+        if lanes::Avx512::detect().is_some() && lanes::cap() >= lanes::Cap::Avx512 {
             return "avx512";
         }
-        if lanes::Avx2::detect().is_some() {
+        if lanes::Avx2::detect().is_some() && lanes::cap() >= lanes::Cap::Avx2 {
             return "avx2";
         }
     }

@@ -82,6 +82,9 @@ struct RenderArgs {
     /// Do not write PNG frames (with --gif or --dump-csv, to get only those).
     #[arg(long, help_heading = "Outputs")]
     no_png: bool,
+    /// Take no frames at all: simulate only (to time the simulation), as `[render] frames = false`.
+    #[arg(long, help_heading = "Outputs", conflicts_with_all = ["gif", "dump_csv", "no_png"])]
+    no_frames: bool,
     /// Also write an animated GIF, its frame delays matching the scene's fps.
     #[arg(long, value_name = "FILE", help_heading = "Outputs")]
     gif: Option<PathBuf>,
@@ -173,6 +176,9 @@ fn render(args: RenderArgs, quiet: bool) -> Result<()> {
     if let Some((w, h)) = args.size {
         scene.set_size(w, h).map_err(|e| anyhow::anyhow!("--size: {e}"))?;
     }
+    if args.no_frames {
+        scene.render.frames = false;
+    }
     let mut plan = if scene.render.frames {
         OutputPlan {
             png_dir: (!args.no_png).then(|| args.out.clone()),
@@ -240,7 +246,11 @@ fn summary_json(s: &pipeline::Summary) -> serde_json::Value {
         "wall_s": s.wall_s,
         "simulate_s": s.simulate_s,
         "render_s": s.render_s,
+        "queue_wait_s": s.queue_wait_s,
         "encode_s": s.output.busy_s,
+        "png_s": s.output.png_s,
+        "gif_s": s.output.gif_s,
+        "csv_s": s.output.csv_s,
         "grid_s": s.phases.grid,
         "density_s": s.phases.density,
         "forces_s": s.phases.forces,

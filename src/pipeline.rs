@@ -6,6 +6,7 @@ use std::time::Instant;
 
 use glam::{Vec2, Vec3};
 
+use crate::output::gif::FrameColours;
 use crate::output::{Dump, OutputError, OutputPlan, OutputStats, OutputThread};
 use crate::render::Renderer;
 use crate::scene::Scene;
@@ -33,6 +34,8 @@ pub struct Summary {
     pub simulate_s: f64,
     /// Seconds spent rendering frames and preparing dumps on the main thread.
     pub render_s: f64,
+    /// Seconds the main thread waited for the output thread (its queue was full).
+    pub queue_wait_s: f64,
     pub output: OutputStats,
     /// The simulation's own split of `simulate_s`.
     pub phases: PhaseTimes,
@@ -69,7 +72,11 @@ fn run_in<V: Vector>(scene: &Scene, plan: &OutputPlan, progress: &dyn Progress) 
     let start = Instant::now();
     let mut world = World::<V>::new(scene);
     let mut renderer = plan.wants_images().then(|| Renderer::new(scene));
-    let mut out = OutputThread::spawn(plan.clone(), scene.render.fps, (scene.render.width, scene.render.height));
+    let colours = renderer
+        .as_ref()
+        .map_or(FrameColours { background: scene.render.background, drawn: None }, Renderer::frame_colours);
+    let mut out =
+        OutputThread::spawn(plan.clone(), scene.render.fps, (scene.render.width, scene.render.height), colours);
     let (steps, frames) = (scene.steps(), scene.frame_count());
     let mut summary = Summary { particles: world.len(), ..Summary::default() };
     let mut next_frame = 0;
@@ -80,16 +87,24 @@ fn run_in<V: Vector>(scene: &Scene, plan: &OutputPlan, progress: &dyn Progress) 
             let t0 = Instant::now();
             world.update_forces();
             summary.simulate_s += t0.elapsed().as_secs_f64();
-            let t1 = Instant::now();
             let time = world.time();
             let view = world.view();
             if let Some(r) = renderer.as_mut() {
-                out.frame(next_frame, r.render(&view, time))?;
+                let t1 = Instant::now();
+                let image = r.render(&view, time, out.spare_buffer());
+                let t2 = Instant::now();
+                out.frame(next_frame, image)?;
+                summary.render_s += (t2 - t1).as_secs_f64();
+                summary.queue_wait_s += t2.elapsed().as_secs_f64();
             }
             if plan.csv_dir.is_some() {
-                out.dump(next_frame, dump(&view, time))?;
+                let t1 = Instant::now();
+                let dump = dump(&view, time);
+                let t2 = Instant::now();
+                out.dump(next_frame, dump)?;
+                summary.render_s += (t2 - t1).as_secs_f64();
+                summary.queue_wait_s += t2.elapsed().as_secs_f64();
             }
-            summary.render_s += t1.elapsed().as_secs_f64();
             next_frame += 1;
             summary.frames = next_frame;
         }

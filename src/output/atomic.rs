@@ -27,11 +27,12 @@ impl AtomicFile {
         self.writer.as_mut().expect("writer taken only by commit")
     }
 
-    /// Flushes, syncs the data and renames the file into place.
+    /// Flushes and renames the file into place. No fsync: the rename alone means a crashed or
+    /// interrupted run never shows a truncated file, and syncing every frame would cost more
+    /// than encoding it.
     pub fn commit(mut self) -> Result<(), OutputError> {
         let writer = self.writer.take().expect("commit once");
         let file = writer.into_inner().map_err(|e| OutputError::new("cannot write", &self.temp, e.into_error()))?;
-        file.sync_data().map_err(|e| OutputError::new("cannot write", &self.temp, e))?;
         drop(file);
         std::fs::rename(&self.temp, &self.target)
             .map_err(|e| OutputError::new("cannot rename into place", &self.target, e))

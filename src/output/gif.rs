@@ -1,50 +1,209 @@
-//! Animated GIF, frame delays matching the scene's fps. GIF delays are whole hundredths of a
-//! second, so each frame's delay is rounded from the exact frame times: at 30 fps the delays run
-//! 3, 4, 3, 3, 4, 3, … and the animation keeps real time over its length.
+//! Animated GIF with one global palette built once, and frames stored as the rectangle that
+//! changed since the last frame (unchanged pixels transparent), so encoding costs little beside
+//! the simulation and files stay small.
+//!
+//! The palette comes from the colours a frame can hold when the renderer can list them (a colour
+//! map: hues, speed ramp, fluid colours, their depth shades), plus their anti-aliased blends
+//! with the background; otherwise (random colours) from NeuQuant run once on the first frame.
+//! Pixels map to palette entries through a 32×32×32 lookup table of nearest entries.
+//!
+//! GIF delays are whole hundredths of a second, so each frame's delay is rounded from the exact
+//! frame times: at 30 fps the delays run 3, 3, 4, 3, 3, 4, … and the animation keeps real time.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use super::{AtomicFile, OutputError};
 use crate::render::Image;
+use crate::scene::Rgb;
+
+/// Palette slot reserved for "unchanged since the last frame".
+const TRANSPARENT: u8 = 255;
+/// Anti-aliased edge blends stored per colour: coverage 1, 3/4, 1/2, 1/4.
+const COVERAGES: [f32; 4] = [1.0, 0.75, 0.5, 0.25];
+
+/// The colours frames are made of, as the renderer knows them.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FrameColours {
+    pub background: Rgb,
+    /// Colours drawn over the background (particles, their shades, outlines); `None` when there
+    /// are too many to list (random colours).
+    pub drawn: Option<Vec<Rgb>>,
+}
 
 pub struct GifWriter {
-    encoder: gif::Encoder<AtomicFile>,
+    encoder: Option<gif::Encoder<AtomicFile>>,
+    file: Option<AtomicFile>,
+    colours: FrameColours,
+    lut: Vec<u8>,
+    width: u16,
+    height: u16,
+    previous: Vec<u8>,
+    indices: Vec<u8>,
     fps: f64,
     frames: u64,
-    path: std::path::PathBuf,
+    path: PathBuf,
 }
 
 impl GifWriter {
-    pub fn create(path: &Path, width: u32, height: u32, fps: f64) -> Result<Self, OutputError> {
-        let file = AtomicFile::create(path)?;
-        let (w, h) = (u16::try_from(width), u16::try_from(height));
-        let (Ok(w), Ok(h)) = (w, h) else {
+    pub fn create(path: &Path, width: u32, height: u32, fps: f64, colours: FrameColours) -> Result<Self, OutputError> {
+        let (Ok(w), Ok(h)) = (u16::try_from(width), u16::try_from(height)) else {
             return Err(OutputError::new(
                 "GIF is limited to 65535 pixels a side:",
                 path,
                 std::io::Error::other("image too large"),
             ));
         };
-        let mut encoder = gif::Encoder::new(file, w, h, &[]).map_err(|e| gif_error(path, e))?;
-        encoder.set_repeat(gif::Repeat::Infinite).map_err(|e| gif_error(path, e))?;
-        Ok(Self { encoder, fps, frames: 0, path: path.to_owned() })
+        let file = AtomicFile::create(path)?;
+        Ok(Self {
+            encoder: None,
+            file: Some(file),
+            colours,
+            lut: Vec::new(),
+            width: w,
+            height: h,
+            previous: Vec::new(),
+            indices: Vec::new(),
+            fps,
+            frames: 0,
+            path: path.to_owned(),
+        })
+    }
+
+    /// Builds the palette (from the frame colours, or from this first frame) and writes the
+    /// header with it.
+    fn start(&mut self, first: &Image) -> Result<(), OutputError> {
+        let palette = match &self.colours.drawn {
+            Some(drawn) => blend_palette(self.colours.background, drawn),
+            None => neuquant_palette(self.colours.background, &first.rgb),
+        };
+        self.lut = nearest_lut(&palette);
+        let mut flat: Vec<u8> = palette.iter().flatten().copied().collect();
+        flat.resize(256 * 3, 0);
+        let file = self.file.take().expect("started once");
+        let mut encoder =
+            gif::Encoder::new(file, self.width, self.height, &flat).map_err(|e| gif_error(&self.path, e))?;
+        encoder.set_repeat(gif::Repeat::Infinite).map_err(|e| gif_error(&self.path, e))?;
+        self.encoder = Some(encoder);
+        Ok(())
     }
 
     pub fn add_frame(&mut self, image: &Image) -> Result<(), OutputError> {
-        // NeuQuant palette per frame; speed 10 is the crate's recommended trade-off.
-        let mut frame = gif::Frame::from_rgb_speed(image.width as u16, image.height as u16, &image.rgb, 10);
+        if self.encoder.is_none() {
+            self.start(image)?;
+        }
+        let lut = &self.lut;
+        self.indices.clear();
+        self.indices.extend(image.rgb.chunks_exact(3).map(|p| lut[lut_index(p[0], p[1], p[2])]));
+        let (w, h) = (usize::from(self.width), usize::from(self.height));
+        let mut frame = if self.previous.is_empty() {
+            gif::Frame::from_indexed_pixels(self.width, self.height, self.indices.as_slice(), None)
+        } else {
+            match changed_rect(&self.previous, &self.indices, w, h) {
+                // Nothing moved: one transparent pixel keeps the frame's time on screen.
+                None => gif::Frame::from_indexed_pixels(1, 1, vec![TRANSPARENT], Some(TRANSPARENT)),
+                Some((x0, y0, x1, y1)) => {
+                    let mut sub = Vec::with_capacity((x1 - x0) * (y1 - y0));
+                    for y in y0..y1 {
+                        let row = y * w;
+                        for x in x0..x1 {
+                            let i = self.indices[row + x];
+                            sub.push(if i == self.previous[row + x] { TRANSPARENT } else { i });
+                        }
+                    }
+                    let mut f =
+                        gif::Frame::from_indexed_pixels((x1 - x0) as u16, (y1 - y0) as u16, sub, Some(TRANSPARENT));
+                    f.left = x0 as u16;
+                    f.top = y0 as u16;
+                    f
+                }
+            }
+        };
         frame.delay = delay(self.fps, self.frames);
-        self.encoder.write_frame(&frame).map_err(|e| gif_error(&self.path, e))?;
+        frame.dispose = gif::DisposalMethod::Keep;
+        let encoder = self.encoder.as_mut().expect("started above");
+        encoder.write_frame(&frame).map_err(|e| gif_error(&self.path, e))?;
+        std::mem::swap(&mut self.previous, &mut self.indices);
         self.frames += 1;
         Ok(())
     }
 
     /// Writes the trailer and renames the file into place: the GIF is playable from here on.
     pub fn finish(self) -> Result<(), OutputError> {
-        let path = self.path.clone();
-        let file = self.encoder.into_inner().map_err(|e| gif_error(&path, e))?;
-        file.commit()
+        let path = self.path;
+        match self.encoder {
+            Some(encoder) => encoder.into_inner().map_err(|e| gif_error(&path, e))?.commit(),
+            // No frame was ever added: leave no file behind.
+            None => Ok(()),
+        }
     }
+}
+
+/// The bounding box [x0, x1) × [y0, y1) of the pixels that differ, if any.
+fn changed_rect(a: &[u8], b: &[u8], w: usize, h: usize) -> Option<(usize, usize, usize, usize)> {
+    let rows: Vec<usize> = (0..h).filter(|&y| a[y * w..(y + 1) * w] != b[y * w..(y + 1) * w]).collect();
+    let (&y0, &y1) = (rows.first()?, rows.last()?);
+    let (mut x0, mut x1) = (w, 0);
+    for &y in &rows {
+        let (ra, rb) = (&a[y * w..(y + 1) * w], &b[y * w..(y + 1) * w]);
+        if let Some(first) = ra.iter().zip(rb).position(|(p, q)| p != q) {
+            x0 = x0.min(first);
+            let last = w - 1 - ra.iter().rev().zip(rb.iter().rev()).position(|(p, q)| p != q).unwrap_or(0);
+            x1 = x1.max(last + 1);
+        }
+    }
+    Some((x0, y0, x1, y1 + 1))
+}
+
+/// Background first, then each drawn colour at full coverage and blended over the background
+/// at the anti-aliasing coverages; colours are thinned evenly to fit 255 entries.
+fn blend_palette(background: Rgb, drawn: &[Rgb]) -> Vec<Rgb> {
+    let room = (usize::from(TRANSPARENT) - 1) / COVERAGES.len();
+    let step = drawn.len().div_ceil(room.max(1)).max(1);
+    let mut palette = vec![background];
+    for c in drawn.iter().step_by(step) {
+        for k in COVERAGES {
+            let mix = |a: u8, b: u8| (f32::from(b) + (f32::from(a) - f32::from(b)) * k).round() as u8;
+            let blended = [mix(c[0], background[0]), mix(c[1], background[1]), mix(c[2], background[2])];
+            if !palette.contains(&blended) {
+                palette.push(blended);
+            }
+        }
+    }
+    palette.truncate(usize::from(TRANSPARENT));
+    palette
+}
+
+/// NeuQuant's 254 colours for the first frame, after the background.
+fn neuquant_palette(background: Rgb, rgb: &[u8]) -> Vec<Rgb> {
+    let rgba: Vec<u8> = rgb.chunks_exact(3).flat_map(|p| [p[0], p[1], p[2], 255]).collect();
+    let nq = color_quant::NeuQuant::new(10, 254, &rgba);
+    let mut palette = vec![background];
+    palette.extend(nq.color_map_rgb().chunks_exact(3).map(|c| [c[0], c[1], c[2]]));
+    palette.truncate(usize::from(TRANSPARENT));
+    palette
+}
+
+#[inline(always)]
+fn lut_index(r: u8, g: u8, b: u8) -> usize {
+    (usize::from(r >> 3) << 10) | (usize::from(g >> 3) << 5) | usize::from(b >> 3)
+}
+
+/// For every 5-bit-per-channel cell, the palette entry nearest its centre.
+fn nearest_lut(palette: &[Rgb]) -> Vec<u8> {
+    (0..32 * 32 * 32)
+        .map(|cell: usize| {
+            let centre =
+                [((cell >> 10) << 3 | 4) as i32, (((cell >> 5) & 31) << 3 | 4) as i32, ((cell & 31) << 3 | 4) as i32];
+            let mut best = (i32::MAX, 0u8);
+            for (i, p) in palette.iter().enumerate() {
+                let d: i32 = (0..3).map(|c| (centre[c] - i32::from(p[c])).pow(2)).sum();
+                if d < best.0 {
+                    best = (d, i as u8);
+                }
+            }
+            best.1
+        })
+        .collect()
 }
 
 /// Centiseconds that frame `k` stays on screen at `fps`.
@@ -62,11 +221,37 @@ fn gif_error(path: &Path, e: gif::EncodingError) -> OutputError {
 
 #[cfg(test)]
 mod tests {
+    use super::*;
+
     #[test]
     fn delays_keep_real_time() {
-        let delays: Vec<u16> = (0..30).map(|k| super::delay(30.0, k)).collect();
+        let delays: Vec<u16> = (0..30).map(|k| delay(30.0, k)).collect();
         assert_eq!(delays.iter().map(|&d| u32::from(d)).sum::<u32>(), 100);
         assert!(delays.iter().all(|&d| d == 3 || d == 4), "{delays:?}");
-        assert_eq!(super::delay(1000.0, 0), 1, "faster than GIF allows: one centisecond");
+        assert_eq!(delay(1000.0, 0), 1, "faster than GIF allows: one centisecond");
+    }
+
+    #[test]
+    fn palette_holds_the_drawn_colours_and_their_edges() {
+        let drawn: Vec<Rgb> = (0..500).map(|i| [(i % 256) as u8, 100, 200]).collect();
+        let p = blend_palette([0, 0, 0], &drawn);
+        assert!(p.len() <= 255);
+        assert_eq!(p[0], [0, 0, 0]);
+        let lut = nearest_lut(&p);
+        // A drawn colour and a half-covered edge of it map to close entries.
+        let full = p[usize::from(lut[lut_index(0, 100, 200)])];
+        assert!(full.iter().zip([0u8, 100, 200]).all(|(a, b)| a.abs_diff(b) <= 8), "{full:?}");
+        let edge = p[usize::from(lut[lut_index(0, 50, 100)])];
+        assert!(edge.iter().zip([0u8, 50, 100]).all(|(a, b)| a.abs_diff(b) <= 8), "{edge:?}");
+    }
+
+    #[test]
+    fn changed_rect_bounds_the_difference() {
+        let a = vec![0u8; 20];
+        let mut b = a.clone();
+        assert_eq!(changed_rect(&a, &b, 5, 4), None);
+        b[5 + 1] = 1; // (1, 1)
+        b[3 * 5 + 3] = 1; // (3, 3)
+        assert_eq!(changed_rect(&a, &b, 5, 4), Some((1, 1, 4, 4)));
     }
 }

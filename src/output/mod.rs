@@ -86,24 +86,37 @@ pub struct OutputStats {
     pub dumps: u64,
     /// Seconds the thread spent encoding and writing.
     pub busy_s: f64,
+    /// Of which: PNG frames, GIF frames (quantising and compressing), CSV dumps.
+    pub png_s: f64,
+    pub gif_s: f64,
+    pub csv_s: f64,
 }
 
 /// The encoder thread and the queue that feeds it.
 pub struct OutputThread {
     tx: Option<SyncSender<Job>>,
     handle: Option<JoinHandle<Result<OutputStats, OutputError>>>,
+    /// Frame buffers the thread is done with, for the renderer to draw into again.
+    spare: Receiver<Vec<u8>>,
 }
 
 impl OutputThread {
-    /// Starts the thread; `fps` sets the GIF frame delays, `size` its dimensions.
-    pub fn spawn(plan: OutputPlan, fps: f64, size: (u32, u32)) -> Self {
+    /// Starts the thread; `fps` sets the GIF frame delays, `size` its dimensions and `colours`
+    /// its palette.
+    pub fn spawn(plan: OutputPlan, fps: f64, size: (u32, u32), colours: gif::FrameColours) -> Self {
         // Two frames in flight: enough to overlap encoding with simulation, little memory.
         let (tx, rx) = sync_channel(2);
+        let (spare_tx, spare) = sync_channel(4);
         let handle = std::thread::Builder::new()
             .name("liquidlight-output".into())
-            .spawn(move || writer_loop(rx, plan, fps, size))
+            .spawn(move || writer_loop(rx, spare_tx, plan, fps, size, colours))
             .expect("cannot start the output thread");
-        Self { tx: Some(tx), handle: Some(handle) }
+        Self { tx: Some(tx), handle: Some(handle), spare }
+    }
+
+    /// A frame buffer to render into again, if the thread has one to spare.
+    pub fn spare_buffer(&self) -> Option<Vec<u8>> {
+        self.spare.try_recv().ok()
     }
 
     pub fn frame(&mut self, index: u64, image: Image) -> Result<(), OutputError> {
@@ -150,10 +163,17 @@ impl Drop for OutputThread {
     }
 }
 
-fn writer_loop(rx: Receiver<Job>, plan: OutputPlan, fps: f64, size: (u32, u32)) -> Result<OutputStats, OutputError> {
+fn writer_loop(
+    rx: Receiver<Job>,
+    spare: SyncSender<Vec<u8>>,
+    plan: OutputPlan,
+    fps: f64,
+    size: (u32, u32),
+    colours: gif::FrameColours,
+) -> Result<OutputStats, OutputError> {
     let mut stats = OutputStats::default();
     let mut gif = match &plan.gif {
-        Some(path) => Some(gif::GifWriter::create(path, size.0, size.1, fps)?),
+        Some(path) => Some(gif::GifWriter::create(path, size.0, size.1, fps, colours)?),
         None => None,
     };
     for job in rx {
@@ -161,18 +181,26 @@ fn writer_loop(rx: Receiver<Job>, plan: OutputPlan, fps: f64, size: (u32, u32)) 
         match job {
             Job::Frame(index, image) => {
                 if let Some(dir) = &plan.png_dir {
+                    let t = std::time::Instant::now();
                     png::write(&dir.join(frame_name(index, "png")), &image)?;
                     stats.pngs += 1;
+                    stats.png_s += t.elapsed().as_secs_f64();
                 }
                 if let Some(g) = gif.as_mut() {
+                    let t = std::time::Instant::now();
                     g.add_frame(&image)?;
                     stats.gif_frames += 1;
+                    stats.gif_s += t.elapsed().as_secs_f64();
                 }
+                // Back to the renderer; if it has enough spares already, just drop it.
+                let _ = spare.try_send(image.rgb);
             }
             Job::Dump(index, dump) => {
                 if let Some(dir) = &plan.csv_dir {
+                    let t = std::time::Instant::now();
                     csv::write(&dir.join(frame_name(index, "csv")), &dump)?;
                     stats.dumps += 1;
+                    stats.csv_s += t.elapsed().as_secs_f64();
                 }
             }
         }

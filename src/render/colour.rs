@@ -11,10 +11,12 @@ use crate::sim::{ParticleView, Vector};
 /// A colour mode resolved against the scene: everything but the particle's own state.
 #[derive(Clone, Debug)]
 pub enum ColourMap {
-    /// Hue = (ρ − lo)/(hi − lo) clamped to [0, 1] (a full turn of the hue circle), s = v = 1.
+    /// Hue = (ρ − lo)/(hi − lo) clamped to [0, 1] (a full turn of the hue circle), s = v = 1;
+    /// looked up in `HUE_STEPS` + 1 precomputed colours.
     Density {
         lo: f32,
         inv_range: f32,
+        table: Vec<Rgb>,
     },
     /// r = g = |v|/vmax clamped, b = 1.
     Velocity {
@@ -33,7 +35,8 @@ impl ColourMap {
         match r.colour {
             ColourMode::Density => {
                 let [lo, hi] = r.density_range;
-                ColourMap::Density { lo, inv_range: 1.0 / (hi - lo) }
+                let table = (0..=HUE_STEPS).map(|k| hue(k as f32 / HUE_STEPS as f32)).collect();
+                ColourMap::Density { lo, inv_range: 1.0 / (hi - lo), table }
             }
             ColourMode::Velocity => ColourMap::Velocity { inv_vmax: 1.0 / r.vmax },
             ColourMode::Fixed => ColourMap::Fixed(r.fixed_colour),
@@ -46,6 +49,27 @@ impl ColourMap {
         }
     }
 
+    /// `n` colours spread over what the map can produce, or `None` if it produces more distinct
+    /// colours than that (random colours per particle).
+    pub fn samples(&self, n: usize) -> Option<Vec<Rgb>> {
+        let n = n.max(2);
+        let t = |k: usize| k as f32 / (n - 1) as f32;
+        match self {
+            ColourMap::Density { .. } => Some((0..n).map(|k| hue(t(k))).collect()),
+            ColourMap::Velocity { .. } => Some(
+                (0..n)
+                    .map(|k| {
+                        let c = unit_to_u8(t(k));
+                        [c, c, 255]
+                    })
+                    .collect(),
+            ),
+            ColourMap::Fixed(c) => Some(vec![*c]),
+            ColourMap::PerFluid(c) => Some(c.clone()),
+            ColourMap::PerParticle(c) => (c.len() <= n).then(|| c.clone()),
+        }
+    }
+
     /// Whether the map reads velocities (so nothing else need compute them).
     pub fn needs_velocity(&self) -> bool {
         matches!(self, ColourMap::Velocity { .. })
@@ -55,7 +79,11 @@ impl ColourMap {
     #[inline]
     pub fn colour<V: Vector>(&self, view: &ParticleView<'_, V>, i: usize) -> Rgb {
         match self {
-            ColourMap::Density { lo, inv_range } => hue(((view.densities[i] - lo) * inv_range).clamp(0.0, 1.0)),
+            ColourMap::Density { lo, inv_range, table } => {
+                let t = ((view.densities[i] - lo) * inv_range).clamp(0.0, 1.0);
+                // NaN clamps to NaN and casts to 0: a blown-up particle is drawn, not a panic.
+                table[(t * HUE_STEPS as f32 + 0.5) as usize]
+            }
             ColourMap::Velocity { inv_vmax } => {
                 let s = (view.velocity(i).length() * inv_vmax).clamp(0.0, 1.0);
                 let c = unit_to_u8(s);
@@ -67,6 +95,10 @@ impl ColourMap {
         }
     }
 }
+
+/// Steps of the density hue table: finer than 8-bit colour resolves (a step moves a channel by
+/// at most 255·6/1024 < 1.5 levels).
+const HUE_STEPS: usize = 1024;
 
 /// Fully saturated, full-value colour at hue `t` turns (0 and 1 are red).
 pub fn hue(t: f32) -> Rgb {

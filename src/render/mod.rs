@@ -6,12 +6,13 @@ pub mod camera;
 pub mod colour;
 pub mod splat;
 
-use tiny_skia::{Color, Paint, PathBuilder, Pixmap, Stroke, Transform};
+use tiny_skia::{Paint, PathBuilder, Pixmap, Stroke, Transform};
 
 use camera::Camera;
 use colour::ColourMap;
 use splat::{Disc, Splatter};
 
+use crate::output::gif::FrameColours;
 use crate::scene::{Rgb, Scene};
 use crate::sim::{ParticleView, Vector};
 
@@ -21,6 +22,28 @@ pub struct Image {
     pub width: u32,
     pub height: u32,
     pub rgb: Vec<u8>,
+}
+
+/// Fills an RGB frame with one colour: the first row pixel by pixel, the others by copying it.
+fn fill(rgb: &mut [u8], width: usize, colour: Rgb) {
+    if colour == [0, 0, 0] {
+        rgb.fill(0);
+        return;
+    }
+    let (first, rest) = rgb.split_at_mut(width * 3);
+    for p in first.chunks_exact_mut(3) {
+        p.copy_from_slice(&colour);
+    }
+    for row in rest.chunks_exact_mut(width * 3) {
+        row.copy_from_slice(first);
+    }
+}
+
+/// The outline's covered pixels (index, premultiplied RGBA), and what they were drawn for.
+#[derive(Debug, Default)]
+struct Overlay {
+    key: Option<(u32, Vec<bool>)>,
+    pixels: Vec<(u32, [u8; 4])>,
 }
 
 /// Renders frames of one scene.
@@ -40,6 +63,7 @@ pub struct Renderer {
     box_max: [f32; 3],
     barriers: Vec<(f32, Option<f64>)>,
     splatter: Splatter,
+    overlay: Overlay,
     discs: Vec<Disc>,
     order: Vec<(f32, u32, u32)>,
 }
@@ -62,9 +86,31 @@ impl Renderer {
             box_max: scene.world.box_max,
             barriers: scene.barriers.iter().map(|b| (b.x, b.release_at)).collect(),
             splatter: Splatter::default(),
+            overlay: Overlay::default(),
             discs: Vec::new(),
             order: Vec::new(),
         }
+    }
+
+    /// The colours frames are drawn in, for the GIF palette: the colour map's (sampled), their
+    /// depth shades in 3D, and the outline.
+    pub fn frame_colours(&self) -> FrameColours {
+        let shades: Vec<f32> = if self.three_d && self.depth_shading > 0.0 {
+            (0..4).map(|k| 1.0 - self.depth_shading * k as f32 / 3.0).collect()
+        } else {
+            vec![1.0]
+        };
+        // 62 colours, each stored with 4 edge blends, fill a 256-entry palette.
+        let base = self.colours.samples(62 / shades.len());
+        let drawn = base.map(|base| {
+            let mut drawn: Vec<Rgb> = base
+                .iter()
+                .flat_map(|c| shades.iter().map(move |k| c.map(|v| (f32::from(v) * k).round() as u8)))
+                .collect();
+            drawn.extend(self.outline);
+            drawn
+        });
+        FrameColours { background: self.background, drawn }
     }
 
     /// Whether rendering reads particle velocities.
@@ -72,32 +118,41 @@ impl Renderer {
         self.colours.needs_velocity()
     }
 
-    /// Draws the particles of `view` at simulated time `t`.
-    pub fn render<V: Vector>(&mut self, view: &ParticleView<'_, V>, t: f64) -> Image {
-        let camera = self.camera.rolled((f64::from(self.gravity_rotation) * t) as f32);
-        let (w, h) = (self.width, self.height);
-        let mut pixmap = Pixmap::new(w, h).expect("image size validated by the scene");
-        let [br, bg, bb] = self.background;
-        pixmap.fill(Color::from_rgba8(br, bg, bb, 255));
+    /// Draws the particles of `view` at simulated time `t`, into `buffer` if one is given (a
+    /// recycled frame of the same size saves allocating and faulting in a new one).
+    pub fn render<V: Vector>(&mut self, view: &ParticleView<'_, V>, t: f64, buffer: Option<Vec<u8>>) -> Image {
+        let angle = (f64::from(self.gravity_rotation) * t) as f32;
+        let camera = self.camera.rolled(angle);
+        let (w, h) = (self.width as usize, self.height as usize);
+        let mut rgb = buffer.filter(|b| b.len() == w * h * 3).unwrap_or_else(|| vec![0; w * h * 3]);
+        fill(&mut rgb, w, self.background);
         if let Some(colour) = self.outline {
-            self.draw_outline(&mut pixmap, &camera, colour, t);
+            self.update_overlay(&camera, angle, colour, t);
+            for &(i, [r, g, b, a]) in &self.overlay.pixels {
+                // Premultiplied source over the opaque frame.
+                let keep = 255 - u16::from(a);
+                let p = &mut rgb[i as usize * 3..i as usize * 3 + 3];
+                for (c, s) in p.iter_mut().zip([r, g, b]) {
+                    *c = (u16::from(s) + (u16::from(*c) * keep + 127) / 255).min(255) as u8;
+                }
+            }
         }
 
         // Paint order: id order in 2D (independent of the grid's internal order); far to near
         // in 3D, ties broken by id, a total order so any sort gives the same sequence.
         self.order.clear();
-        for i in 0..view.len() {
-            let depth = if self.three_d {
-                camera.project(view.position(i).to_xyz()).map_or(f32::NAN, |p| p.depth)
-            } else {
-                0.0
-            };
-            self.order.push((depth, view.ids[i], i as u32));
-        }
         if self.three_d {
+            for i in 0..view.len() {
+                let depth = camera.project(view.position(i).to_xyz()).map_or(f32::NAN, |p| p.depth);
+                self.order.push((depth, view.ids[i], i as u32));
+            }
             self.order.sort_unstable_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
         } else {
-            self.order.sort_unstable_by_key(|&(_, id, _)| id);
+            // Ids are 0..n, each once: placing slot i at its id sorts in linear time.
+            self.order.resize(view.len(), (0.0, 0, 0));
+            for i in 0..view.len() {
+                self.order[view.ids[i] as usize] = (0.0, view.ids[i], i as u32);
+            }
         }
         let (d0, d1) = camera.depth_range();
         let shade_per_depth = if self.three_d { self.depth_shading / (d1 - d0) } else { 0.0 };
@@ -108,13 +163,32 @@ impl Renderer {
             let mut rgb = self.colours.colour(view, i);
             if shade_per_depth > 0.0 {
                 let k = 1.0 - ((depth - d0) * shade_per_depth).clamp(0.0, 1.0);
-                rgb = rgb.map(|c| (f32::from(c) * k).round() as u8);
+                rgb = rgb.map(|c| (f32::from(c) * k + 0.5) as u8);
             }
             self.discs.push(Disc { x: p.x, y: p.y, radius: self.radius * p.scale, rgb });
         }
-        self.splatter.paint(pixmap.data_mut(), w as usize, h as usize, &self.discs);
-        let rgb = pixmap.data().chunks_exact(4).flat_map(|p| [p[0], p[1], p[2]]).collect();
-        Image { width: w, height: h, rgb }
+        self.splatter.paint(&mut rgb, w, h, &self.discs);
+        Image { width: self.width, height: self.height, rgb }
+    }
+
+    /// Re-rasterises the outline when the view turned or a barrier fell since the last frame,
+    /// and keeps only its covered pixels.
+    fn update_overlay(&mut self, camera: &Camera, angle: f32, colour: Rgb, t: f64) {
+        let standing: Vec<bool> = self.barriers.iter().map(|&(_, r)| r.is_none_or(|r| t < r)).collect();
+        let key = (angle.to_bits(), standing);
+        if self.overlay.key.as_ref() == Some(&key) {
+            return;
+        }
+        let mut pixmap = Pixmap::new(self.width, self.height).expect("image size validated by the scene");
+        self.draw_outline(&mut pixmap, camera, colour, t);
+        self.overlay.pixels = pixmap
+            .data()
+            .chunks_exact(4)
+            .enumerate()
+            .filter(|(_, p)| p[3] > 0)
+            .map(|(i, p)| (i as u32, [p[0], p[1], p[2], p[3]]))
+            .collect();
+        self.overlay.key = Some(key);
     }
 
     /// The tank's edges and the barriers still standing at `t`.

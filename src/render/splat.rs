@@ -1,4 +1,4 @@
-//! Anti-aliased disc splatting into an opaque RGBA8 image, in parallel over bands of rows. Each
+//! Anti-aliased disc splatting into an RGB8 image, in parallel over bands of rows. Each
 //! band paints the discs that touch it in the given order, so every pixel sees the same sequence
 //! of blends whatever the thread count: the image is bit-identical for any pool.
 
@@ -27,8 +27,8 @@ pub struct Splatter {
 }
 
 impl Splatter {
-    /// Paints `discs` in order over `rgba` (`width × height`, 4 bytes a pixel, alpha 255).
-    pub fn paint(&mut self, rgba: &mut [u8], width: usize, height: usize, discs: &[Disc]) {
+    /// Paints `discs` in order over `rgb` (`width × height`, 3 bytes a pixel).
+    pub fn paint(&mut self, rgb: &mut [u8], width: usize, height: usize, discs: &[Disc]) {
         let bands = height.div_ceil(BAND);
         let span = |d: &Disc| -> Option<(usize, usize)> {
             let r = d.radius.max(0.5) + 0.5;
@@ -37,8 +37,8 @@ impl Splatter {
             if !(y1 >= 0.0 && y0 < height as f32 && x1 >= 0.0 && x0 < width as f32) {
                 return None; // off screen, or NaN
             }
-            let b0 = (y0.max(0.0) as usize) / BAND;
-            let b1 = ((y1 as usize).min(height - 1)) / BAND;
+            let b0 = floor_pos(y0) / BAND;
+            let b1 = floor_pos(y1).min(height - 1) / BAND;
             Some((b0, b1))
         };
         // Counting sort of (band, disc) pairs, keeping disc order within a band.
@@ -66,9 +66,9 @@ impl Splatter {
             }
         }
         let (band_start, items) = (&self.band_start, &self.items);
-        rgba.par_chunks_mut(BAND * width * 4).enumerate().for_each(|(b, rows)| {
+        rgb.par_chunks_mut(BAND * width * 3).enumerate().for_each(|(b, rows)| {
             let row0 = b * BAND;
-            let nrows = rows.len() / (width * 4);
+            let nrows = rows.len() / (width * 3);
             for &i in &items[band_start[b] as usize..band_start[b + 1] as usize] {
                 paint_disc(rows, width, row0, nrows, &discs[i as usize]);
             }
@@ -76,32 +76,53 @@ impl Splatter {
     }
 }
 
-/// Coverage of a pixel at distance `d` from the centre: a one-pixel linear ramp across the edge.
-/// Discs smaller than a pixel are drawn at half a pixel with their alpha scaled by area.
+/// ⌊x⌋ for x ≥ 0 without a libm call (baseline x86-64 has no rounding instruction).
+#[inline(always)]
+fn floor_pos(x: f32) -> usize {
+    x.max(0.0) as usize
+}
+
+/// ⌈x⌉ for x ≥ 0, likewise.
+#[inline(always)]
+fn ceil_pos(x: f32) -> usize {
+    let x = x.max(0.0);
+    let t = x as usize;
+    t + usize::from((t as f32) < x)
+}
+
+/// Coverage of a pixel at distance `d` from the centre: a one-pixel linear ramp across the edge,
+/// in 8-bit fixed point. Discs smaller than a pixel are drawn at half a pixel with their
+/// coverage scaled by area. Each row visits only the pixels the disc can touch, and pixels wholly
+/// inside skip the square root.
 #[inline]
 fn paint_disc(rows: &mut [u8], width: usize, row0: usize, nrows: usize, disc: &Disc) {
     let r = disc.radius.max(0.5);
-    let alpha = (disc.radius / r).powi(2);
+    let alpha = (disc.radius / r).powi(2) * 256.0;
+    let full = alpha as i32;
     let reach = r + 0.5;
-    let x0 = ((disc.x - reach).floor().max(0.0)) as usize;
-    let x1 = ((disc.x + reach).ceil().min(width as f32)) as usize;
-    let y0 = ((disc.y - reach).floor().max(row0 as f32)) as usize;
-    let y1 = ((disc.y + reach).ceil().min((row0 + nrows) as f32)) as usize;
-    let src = [f32::from(disc.rgb[0]), f32::from(disc.rgb[1]), f32::from(disc.rgb[2])];
+    let inner = (r - 0.5).max(0.0);
+    let inner2 = inner * inner;
+    let y0 = floor_pos(disc.y - reach).max(row0);
+    let y1 = ceil_pos(disc.y + reach).min(row0 + nrows);
+    let src = disc.rgb.map(i32::from);
     for py in y0..y1 {
         let dy = py as f32 + 0.5 - disc.y;
-        let row = &mut rows[(py - row0) * width * 4..(py - row0 + 1) * width * 4];
+        let dy2 = dy * dy;
+        let half = (reach * reach - dy2).max(0.0).sqrt();
+        let x0 = floor_pos(disc.x - half);
+        let x1 = ceil_pos(disc.x + half).min(width);
+        let row = &mut rows[(py - row0) * width * 3..(py - row0 + 1) * width * 3];
         for px in x0..x1 {
             let dx = px as f32 + 0.5 - disc.x;
-            let d = (dx * dx + dy * dy).sqrt();
-            let cover = (r + 0.5 - d).clamp(0.0, 1.0) * alpha;
-            if cover <= 0.0 {
+            let d2 = dx * dx + dy2;
+            let cover = if d2 <= inner2 { full } else { ((reach - d2.sqrt()).clamp(0.0, 1.0) * alpha) as i32 };
+            if cover == 0 {
                 continue;
             }
-            let p = &mut row[px * 4..px * 4 + 3];
+            let p = &mut row[px * 3..px * 3 + 3];
             for c in 0..3 {
-                let dst = f32::from(p[c]);
-                p[c] = (dst + (src[c] - dst) * cover).round() as u8;
+                let dst = i32::from(p[c]);
+                p[c] = (dst + (((src[c] - dst) * cover + 128) >> 8)) as u8;
             }
         }
     }
@@ -114,21 +135,21 @@ mod tests {
     #[test]
     fn disc_area_and_centre_colour() {
         let (w, h) = (64, 64);
-        let mut img = vec![0u8; w * h * 4];
+        let mut img = vec![0u8; w * h * 3];
         let disc = Disc { x: 32.0, y: 30.0, radius: 10.0, rgb: [255, 255, 255] };
         Splatter::default().paint(&mut img, w, h, &[disc]);
-        let covered: f64 = img.chunks(4).map(|p| f64::from(p[0]) / 255.0).sum();
+        let covered: f64 = img.chunks(3).map(|p| f64::from(p[0]) / 255.0).sum();
         let area = std::f64::consts::PI * 100.0;
         // The linear edge ramp integrates to the disc area up to a fraction of a pixel per
         // unit of perimeter; 1 % of 314 px² allows for the u8 rounding along the edge.
         assert!((covered - area).abs() < 0.01 * area, "{covered} vs {area}");
-        assert_eq!(&img[(30 * w + 32) * 4..(30 * w + 32) * 4 + 3], &[255, 255, 255]);
+        assert_eq!(&img[(30 * w + 32) * 3..(30 * w + 32) * 3 + 3], &[255, 255, 255]);
     }
 
     #[test]
     fn discs_crossing_bands_and_edges_paint_in_order() {
         let (w, h) = (40, 40);
-        let mut img = vec![0u8; w * h * 4];
+        let mut img = vec![0u8; w * h * 3];
         let discs = [
             Disc { x: 20.0, y: 16.0, radius: 6.0, rgb: [255, 0, 0] },
             Disc { x: 20.0, y: 16.0, radius: 3.0, rgb: [0, 0, 255] },
@@ -136,7 +157,7 @@ mod tests {
             Disc { x: f32::NAN, y: 0.0, radius: 4.0, rgb: [0, 255, 0] },
         ];
         Splatter::default().paint(&mut img, w, h, &discs);
-        let px = |x: usize, y: usize| &img[(y * w + x) * 4..(y * w + x) * 4 + 3];
+        let px = |x: usize, y: usize| &img[(y * w + x) * 3..(y * w + x) * 3 + 3];
         assert_eq!(px(20, 15), &[0, 0, 255], "later disc on top, across the band edge at row 16");
         assert_eq!(px(20, 12), &[255, 0, 0]);
         assert_eq!(px(0, 39), &[0, 255, 0], "clipped at the image corner");

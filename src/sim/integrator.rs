@@ -7,7 +7,7 @@ use rayon::prelude::*;
 use super::Vector;
 use super::boundary::Boundaries;
 use super::disjoint::Disjoint;
-use super::muller2003::CHUNK;
+use super::muller2003::chunk_for;
 
 /// What went non-finite first during a step.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -38,10 +38,11 @@ pub fn leapfrog<V: Vector>(
     walls: &Boundaries<V>,
 ) -> StepReport<V> {
     let kick = if first { 0.5 * dt } else { dt };
-    (0..n.div_ceil(CHUNK))
+    let chunk = chunk_for(n);
+    (0..n.div_ceil(chunk))
         .into_par_iter()
         .map(|c| {
-            let range = c * CHUNK..((c + 1) * CHUNK).min(n);
+            let range = c * chunk..((c + 1) * chunk).min(n);
             // SAFETY: every task takes its own chunk of indices, so the ranges are disjoint.
             let xs: [&mut [f32]; 3] =
                 std::array::from_fn(|d| if d < V::DIM { unsafe { x[d].range(range.clone()) } } else { &mut [] });

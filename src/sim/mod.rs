@@ -28,7 +28,7 @@ use disjoint::{Disjoint, components};
 use grid::Grid;
 use integrator::{leapfrog, velocity_at_t};
 use kernels::Muller2003Kernels;
-use muller2003::{CHUNK, FluidConstants, LANES, Muller2003};
+use muller2003::{FluidConstants, LANES, Muller2003, chunk_for};
 
 use crate::scene::Scene;
 
@@ -380,8 +380,9 @@ impl<V: Vector> World<V> {
         let (sx, sv) = (components(&mut s.x, V::DIM), components(&mut s.v, V::DIM));
         let (smass, sfluid, sid) = (Disjoint::new(&mut s.mass), Disjoint::new(&mut s.fluid), Disjoint::new(&mut s.id));
         let (x, v, mass, fluid, id) = (refs(&self.x), refs(&self.v), &self.mass, &self.fluid, &self.id);
-        (0..n.div_ceil(CHUNK)).into_par_iter().for_each(|c| {
-            let range = c * CHUNK..((c + 1) * CHUNK).min(n);
+        let chunk = chunk_for(n);
+        (0..n.div_ceil(chunk)).into_par_iter().for_each(|c| {
+            let range = c * chunk..((c + 1) * chunk).min(n);
             // SAFETY: every task takes its own chunk of slots, so the ranges are disjoint.
             unsafe {
                 for d in 0..V::DIM {

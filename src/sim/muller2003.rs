@@ -24,8 +24,14 @@ use super::kernels::Muller2003Kernels;
 pub use super::lanes::LANES;
 use super::lanes::{Lanes, dispatch};
 
-/// Particles per parallel task: large enough that task overhead is small.
+/// Most particles per parallel task: large enough that task overhead is small.
 pub const CHUNK: usize = 1024;
+
+/// Particles per task for `n` particles: `CHUNK`, or fewer for small scenes so every thread
+/// gets several tasks. The sums are gathered per particle, so the split never changes a bit.
+pub fn chunk_for(n: usize) -> usize {
+    (n / (8 * rayon::current_num_threads().max(1))).clamp(64, CHUNK)
+}
 
 /// Material constants of one fluid.
 #[derive(Clone, Copy, Debug)]
@@ -92,19 +98,20 @@ impl Muller2003 {
             h2: self.kernels.h2,
             poly6: self.kernels.poly6_constant(),
         };
+        let chunk = chunk_for(n);
         (
-            density.par_chunks_mut(CHUNK),
-            self.pressure[..n].par_chunks_mut(CHUNK),
-            self.volume[..n].par_chunks_mut(CHUNK),
-            self.pressure_volume[..n].par_chunks_mut(CHUNK),
-            self.viscosity_volume[..n].par_chunks_mut(CHUNK),
+            density.par_chunks_mut(chunk),
+            self.pressure[..n].par_chunks_mut(chunk),
+            self.volume[..n].par_chunks_mut(chunk),
+            self.pressure_volume[..n].par_chunks_mut(chunk),
+            self.viscosity_volume[..n].par_chunks_mut(chunk),
         )
             .into_par_iter()
             .enumerate()
             .for_each(|(c, (rho, p, vol, pvol, mvol))| {
-                dispatch!(|s| density_chunk(s, &ctx, grid, c * CHUNK, rho));
+                dispatch!(|s| density_chunk(s, &ctx, grid, c * chunk, rho));
                 for o in 0..rho.len() {
-                    let i = c * CHUNK + o;
+                    let i = c * chunk + o;
                     let f = &ctx.fluids[fluid[i] as usize];
                     p[o] = f.stiffness * (rho[o] - f.rest_density);
                     vol[o] = ctx.mass[i] / rho[o];
@@ -154,8 +161,9 @@ impl Muller2003 {
             visc: k.visc_laplacian_constant(),
             gravity,
         };
-        (0..n.div_ceil(CHUNK)).into_par_iter().for_each(|c| {
-            let range = c * CHUNK..((c + 1) * CHUNK).min(n);
+        let chunk = chunk_for(n);
+        (0..n.div_ceil(chunk)).into_par_iter().for_each(|c| {
+            let range = c * chunk..((c + 1) * chunk).min(n);
             // SAFETY: every task takes its own chunk of indices, so the ranges are disjoint.
             let mut out: [&mut [f32]; 3] =
                 std::array::from_fn(|d| if d < V::DIM { unsafe { acc[d].range(range.clone()) } } else { &mut [] });

@@ -21,19 +21,14 @@ const CASES: &[Case] = &[
     Case { scene: "bench/block_2d_100k", extra: &[], threads: &[1, 2], quick_duration: "0.0025" },
     Case { scene: "bench/block_3d_100k", extra: &[], threads: &[1, 2], quick_duration: "0.007" },
     Case { scene: "bench/block_2d_1m", extra: &[], threads: &[2], quick_duration: "0.000168" },
-    Case {
-        scene: "dam_break_2d",
-        extra: &["--gif", "{tmp}/out.gif", "--out", "{tmp}/frames"],
-        threads: &[2],
-        quick_duration: "1",
-    },
-    Case {
-        scene: "falling_block_3d",
-        extra: &["--gif", "{tmp}/out.gif", "--out", "{tmp}/frames"],
-        threads: &[2],
-        quick_duration: "0.3",
-    },
+    Case { scene: "dam_break_2d", extra: WITH_FRAMES, threads: &[2], quick_duration: "1" },
+    Case { scene: "dam_break_2d", extra: &["--no-frames"], threads: &[2], quick_duration: "1" },
+    Case { scene: "falling_block_3d", extra: WITH_FRAMES, threads: &[2], quick_duration: "0.3" },
+    Case { scene: "falling_block_3d", extra: &["--no-frames"], threads: &[2], quick_duration: "0.3" },
 ];
+
+/// The issue's command: PNG frames and a GIF.
+const WITH_FRAMES: &[&str] = &["--gif", "{tmp}/out.gif", "--out", "{tmp}/frames"];
 
 /// Options of `liquidlight bench --speed`.
 #[derive(Debug, Clone)]
@@ -64,6 +59,7 @@ pub fn speed(opts: &SpeedOptions) -> Result<String> {
     std::fs::create_dir_all(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
     let mut rows = Vec::new();
     let mut speedups = Vec::new();
+    let mut frame_cost: Vec<(&str, Option<Run>, Option<Run>)> = Vec::new();
     for case in CASES {
         let mut per_thread = Vec::new();
         for &threads in case.threads {
@@ -75,7 +71,26 @@ pub fn speed(opts: &SpeedOptions) -> Result<String> {
             runs.sort_by(|a, b| a.wall_s.total_cmp(&b.wall_s));
             let median = runs[runs.len() / 2].clone();
             per_thread.push((threads, median.clone()));
-            rows.push(row(case.scene, threads, &median, runs.len()));
+            let no_frames = case.extra.contains(&"--no-frames");
+            let label = if case.extra == WITH_FRAMES {
+                format!("{} (PNG + GIF)", case.scene)
+            } else if no_frames {
+                format!("{} (no frames)", case.scene)
+            } else {
+                case.scene.to_owned()
+            };
+            rows.push(row(&label, threads, &median, runs.len()));
+            if case.extra == WITH_FRAMES || no_frames {
+                if !frame_cost.iter().any(|e| e.0 == case.scene) {
+                    frame_cost.push((case.scene, None, None));
+                }
+                let entry = frame_cost.iter_mut().find(|e| e.0 == case.scene).expect("pushed above");
+                if no_frames {
+                    entry.2 = Some(median.clone());
+                } else {
+                    entry.1 = Some(median.clone());
+                }
+            }
         }
         if let [(1, one), (2, two), ..] = per_thread.as_slice() {
             speedups.push(format!("| {} | {:.2}× |", case.scene, one.wall_s / two.wall_s));
@@ -99,6 +114,22 @@ pub fn speed(opts: &SpeedOptions) -> Result<String> {
         out.push_str(&r);
         out.push('\n');
     }
+    if !frame_cost.is_empty() {
+        out.push_str("\n| scene | wall with PNG + GIF | wall, no frames | frames' share of the wall time | render (main thread) | PNG | GIF (output thread) |\n|---|---|---|---|---|---|---|\n");
+        for (scene, with, without) in &frame_cost {
+            if let (Some(w), Some(n)) = (with, without) {
+                out.push_str(&format!(
+                    "| {scene} | {:.2} s | {:.2} s | {:.0} % | {:.2} s | {:.2} s | {:.2} s |\n",
+                    w.wall_s,
+                    n.wall_s,
+                    100.0 * (1.0 - n.wall_s / w.wall_s),
+                    w.f("render_s"),
+                    w.f("png_s"),
+                    w.f("gif_s"),
+                ));
+            }
+        }
+    }
     if !speedups.is_empty() {
         out.push_str("\n| scene | speed-up, 1 → 2 threads (wall) |\n|---|---|\n");
         for s in speedups {
@@ -109,7 +140,8 @@ pub fn speed(opts: &SpeedOptions) -> Result<String> {
     out.push_str(
         "\nparticle-steps/s: particles × steps / process wall time. ns per pair: simulation time per \
          neighbour pair (r < h), all threads together. Shares: of the process wall time; encoding runs \
-         on its own thread, beside the simulation. Peak RSS: the process's VmHWM.\n",
+         on its own thread, beside the simulation. Peak RSS: the process's VmHWM. Frames' share: \
+         1 − (wall without frames) / (wall with them): the wall time rendering and encoding add.\n",
     );
     Ok(out)
 }

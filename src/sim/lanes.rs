@@ -332,41 +332,40 @@ pub fn cap() -> Cap {
     })
 }
 
-/// Calls `$body` (a generic closure-like block using `$s: impl Lanes`) with the best backend this
-/// CPU has (within [`cap`]), inside a function compiled for that backend's instructions.
-macro_rules! dispatch {
-    (|$s:ident| $body:expr) => {{
-        #[cfg(target_arch = "x86_64")]
-        {
-            let cap = $crate::sim::lanes::cap();
-            #[target_feature(enable = "avx512f,avx512vl,avx512dq,avx512bw,fma,avx2")]
-            unsafe fn on_avx512<R>(f: impl FnOnce() -> R) -> R {
-                f()
-            }
-            #[target_feature(enable = "avx2,fma")]
-            unsafe fn on_avx2<R>(f: impl FnOnce() -> R) -> R {
-                f()
-            }
-            if let Some($s) = $crate::sim::lanes::Avx512::detect().filter(|_| cap >= $crate::sim::lanes::Cap::Avx512) {
-                // SAFETY: detect() found the features this function is compiled for.
-                unsafe { on_avx512(|| $body) }
-            } else if let Some($s) = $crate::sim::lanes::Avx2::detect().filter(|_| cap >= $crate::sim::lanes::Cap::Avx2)
-            {
-                // SAFETY: as above.
-                unsafe { on_avx2(|| $body) }
-            } else {
-                let $s = $crate::sim::lanes::Portable;
-                $body
-            }
-        }
-        #[cfg(not(target_arch = "x86_64"))]
-        {
-            let $s = $crate::sim::lanes::Portable;
-            $body
-        }
-    }};
+/// A computation over lanes, run by [`dispatch`] with the best backend. `run` must be
+/// `#[inline(always)]`: it is then compiled inside a function built for the backend's
+/// instructions. (A closure would not do: closures are not reliably inlined there, and the lane
+/// operations inside one would compile to calls.)
+pub trait Kernel {
+    type Output;
+    fn run<L: Lanes>(self, s: L) -> Self::Output;
 }
-pub(crate) use dispatch;
+
+/// Runs `k` with the best backend this CPU has, within [`cap`].
+#[inline]
+pub fn dispatch<K: Kernel>(k: K) -> K::Output {
+    #[cfg(target_arch = "x86_64")]
+    {
+        #[target_feature(enable = "avx512f,avx512vl,avx512dq,avx512bw,fma,avx2")]
+        unsafe fn on_avx512<K: Kernel>(k: K, s: Avx512) -> K::Output {
+            k.run(s)
+        }
+        #[target_feature(enable = "avx2,fma")]
+        unsafe fn on_avx2<K: Kernel>(k: K, s: Avx2) -> K::Output {
+            k.run(s)
+        }
+        let cap = cap();
+        if let Some(s) = Avx512::detect().filter(|_| cap >= Cap::Avx512) {
+            // SAFETY: detect() found the features this function is compiled for.
+            return unsafe { on_avx512(k, s) };
+        }
+        if let Some(s) = Avx2::detect().filter(|_| cap >= Cap::Avx2) {
+            // SAFETY: as above.
+            return unsafe { on_avx2(k, s) };
+        }
+    }
+    k.run(Portable)
+}
 
 #[cfg(test)]
 mod tests {
@@ -394,9 +393,18 @@ mod tests {
         }
     }
 
+    struct Agree;
+    impl Kernel for Agree {
+        type Output = ();
+        #[inline(always)]
+        fn run<L: Lanes>(self, s: L) {
+            agree(s)
+        }
+    }
+
     #[test]
     fn backends_agree_bit_for_bit() {
-        dispatch!(|s| agree(s));
+        dispatch(Agree);
         agree(Portable);
     }
 

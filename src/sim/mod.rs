@@ -108,6 +108,8 @@ pub struct World<V: Vector> {
     forces_fresh: bool,
     /// Bounding box of the current positions, when the last step computed it.
     bounds: Option<(V, V)>,
+    /// Every particle is of one fluid (so mass and fluid index need no reordering).
+    single_fluid: bool,
     timings: PhaseTimes,
     _dim: PhantomData<V>,
 }
@@ -222,6 +224,7 @@ impl<V: Vector> World<V> {
             step: 0,
             forces_fresh: false,
             bounds: None,
+            single_fluid: scene.fluids.len() == 1,
             timings: PhaseTimes::default(),
             _dim: PhantomData,
         }
@@ -374,8 +377,12 @@ impl<V: Vector> World<V> {
             s.x[d].resize(n + LANES, 0.0);
             s.v[d].resize(n + LANES, 0.0);
         }
-        s.mass.resize(n + LANES, 0.0);
-        s.fluid.resize(n, 0);
+        // One fluid: mass and fluid index are the same for every particle and need no reorder.
+        let uniform = self.single_fluid;
+        if !uniform {
+            s.mass.resize(n + LANES, 0.0);
+            s.fluid.resize(n, 0);
+        }
         s.id.resize(n, 0);
         let (sx, sv) = (components(&mut s.x, V::DIM), components(&mut s.v, V::DIM));
         let (smass, sfluid, sid) = (Disjoint::new(&mut s.mass), Disjoint::new(&mut s.fluid), Disjoint::new(&mut s.id));
@@ -393,20 +400,27 @@ impl<V: Vector> World<V> {
                         ov[o] = v[d][from];
                     }
                 }
-                let (om, of, oi) = (smass.range(range.clone()), sfluid.range(range.clone()), sid.range(range.clone()));
+                let oi = sid.range(range.clone());
                 for (o, s) in range.clone().enumerate() {
-                    let from = order[s] as usize;
-                    om[o] = mass[from];
-                    of[o] = fluid[from];
-                    oi[o] = id[from];
+                    oi[o] = id[order[s] as usize];
+                }
+                if !uniform {
+                    let (om, of) = (smass.range(range.clone()), sfluid.range(range.clone()));
+                    for (o, s) in range.clone().enumerate() {
+                        let from = order[s] as usize;
+                        om[o] = mass[from];
+                        of[o] = fluid[from];
+                    }
                 }
             }
         });
         // The padding past n stays zero: it is never written.
         std::mem::swap(&mut self.x, &mut s.x);
         std::mem::swap(&mut self.v, &mut s.v);
-        std::mem::swap(&mut self.mass, &mut s.mass);
-        std::mem::swap(&mut self.fluid, &mut s.fluid);
+        if !uniform {
+            std::mem::swap(&mut self.mass, &mut s.mass);
+            std::mem::swap(&mut self.fluid, &mut s.fluid);
+        }
         std::mem::swap(&mut self.id, &mut s.id);
     }
 

@@ -18,11 +18,11 @@ use rayon::prelude::*;
 
 use super::Vector;
 use super::disjoint::Disjoint;
-use super::grid::Grid;
+use super::grid::{CandidateRanges, Grid};
 use super::kernels::Muller2003Kernels;
 
 pub use super::lanes::LANES;
-use super::lanes::{Lanes, dispatch};
+use super::lanes::{Kernel, Lanes, dispatch};
 
 /// Most particles per parallel task: large enough that task overhead is small.
 pub const CHUNK: usize = 1024;
@@ -109,7 +109,7 @@ impl Muller2003 {
             .into_par_iter()
             .enumerate()
             .for_each(|(c, (rho, p, vol, pvol, mvol))| {
-                dispatch!(|s| density_chunk(s, &ctx, grid, c * chunk, rho));
+                dispatch(DensityJob { ctx: &ctx, grid, first: c * chunk, out: rho });
                 for o in 0..rho.len() {
                     let i = c * chunk + o;
                     let f = &ctx.fluids[fluid[i] as usize];
@@ -167,7 +167,7 @@ impl Muller2003 {
             // SAFETY: every task takes its own chunk of indices, so the ranges are disjoint.
             let mut out: [&mut [f32]; 3] =
                 std::array::from_fn(|d| if d < V::DIM { unsafe { acc[d].range(range.clone()) } } else { &mut [] });
-            dispatch!(|s| force_chunk(s, &ctx, grid, range.start, &mut out));
+            dispatch(ForceJob { ctx: &ctx, grid, first: range.start, out: &mut out });
         });
     }
 }
@@ -203,42 +203,124 @@ struct ForceCtx<'a, V> {
     gravity: V,
 }
 
+/// One task of the density pass, for [`dispatch`].
+struct DensityJob<'a, V: Vector> {
+    ctx: &'a DensityCtx<'a>,
+    grid: &'a Grid<V>,
+    first: usize,
+    out: &'a mut [f32],
+}
+
+impl<V: Vector> Kernel for DensityJob<'_, V> {
+    type Output = ();
+    #[inline(always)]
+    fn run<L: Lanes>(self, s: L) {
+        density_chunk(s, self.ctx, self.grid, self.first, self.out)
+    }
+}
+
+/// One task of the force pass, for [`dispatch`].
+struct ForceJob<'a, 'b, V: Vector> {
+    ctx: &'a ForceCtx<'a, V>,
+    grid: &'a Grid<V>,
+    first: usize,
+    out: &'a mut [&'b mut [f32]; 3],
+}
+
+impl<V: Vector> Kernel for ForceJob<'_, '_, V> {
+    type Output = ();
+    #[inline(always)]
+    fn run<L: Lanes>(self, s: L) {
+        force_chunk(s, self.ctx, self.grid, self.first, self.out)
+    }
+}
+
+/// How many particles of one cell the lane loops take at once: they share every candidate load.
+/// Each particle's sums run in the same order either way, so this never changes a bit. Measured
+/// on the 100k blocks (AVX-512): four pay everywhere but in the 3D force pass, whose
+/// accumulators spill beyond two.
+const DENSITY_GROUP: usize = 4;
+const fn force_group_of<V: Vector>() -> usize {
+    if V::DIM == 2 { 4 } else { 2 }
+}
+
 #[inline(always)]
 fn density_chunk<V: Vector, L: Lanes>(s: L, ctx: &DensityCtx<'_>, grid: &Grid<V>, first: usize, out: &mut [f32]) {
-    let h2 = s.splat(ctx.h2);
-    let (x, mass) = (ctx.x, ctx.mass);
     let mut cell = u32::MAX;
     let mut ranges = grid.candidate_ranges(first);
-    for (o, rho) in out.iter_mut().enumerate() {
+    let mut o = 0;
+    while o < out.len() {
         let i = first + o;
         // Particles of one cell share their candidates.
         if grid.cell_of(i) != cell {
             cell = grid.cell_of(i);
             ranges = grid.candidate_ranges(i);
         }
-        let xi: [L::F; 3] = std::array::from_fn(|d| s.splat(if d < V::DIM { x[d][i] } else { 0.0 }));
-        let mut acc = s.splat(0.0);
-        for &(start, end) in ranges.as_slice() {
-            // One bounds check per range; the loads below stay inside the padded arrays.
-            assert!(end as usize <= ctx.len);
-            let mut c = start as usize;
-            while c < end as usize {
+        if DENSITY_GROUP >= 4 && o + 3 < out.len() && grid.cell_of(i + 3) == cell {
+            out[o..o + 4].copy_from_slice(&density_group::<V, L, 4>(s, ctx, &ranges, i));
+            o += 4;
+        } else if DENSITY_GROUP >= 2 && o + 1 < out.len() && grid.cell_of(i + 1) == cell {
+            let [a, b] = density_group::<V, L, 2>(s, ctx, &ranges, i);
+            out[o] = a;
+            out[o + 1] = b;
+            o += 2;
+        } else {
+            out[o] = density_group::<V, L, 1>(s, ctx, &ranges, i)[0];
+            o += 1;
+        }
+    }
+}
+
+/// Densities of the `K` particles from slot `i`, which share the candidate `ranges`.
+#[inline(always)]
+fn density_group<V: Vector, L: Lanes, const K: usize>(
+    s: L,
+    ctx: &DensityCtx<'_>,
+    ranges: &CandidateRanges,
+    i: usize,
+) -> [f32; K] {
+    // No closures in here: a closure is compiled without the caller's target features, and the
+    // lane intrinsics inside it would become calls.
+    let (h2, zero) = (s.splat(ctx.h2), s.splat(0.0));
+    let (x, mass) = (ctx.x, ctx.mass);
+    let mut xi = [[zero; 3]; K];
+    for k in 0..K {
+        for d in 0..V::DIM {
+            xi[k][d] = s.splat(x[d][i + k]);
+        }
+    }
+    let mut acc = [zero; K];
+    for &(start, end) in ranges.as_slice() {
+        // One bounds check per range; the loads below stay inside the padded arrays.
+        assert!(end as usize <= ctx.len);
+        let mut c = start as usize;
+        while c < end as usize {
+            let mut xs = [zero; 3];
+            for d in 0..V::DIM {
+                // SAFETY: c < end <= len, and every array holds len + LANES values.
+                xs[d] = unsafe { s.load(x[d], c) };
+            }
+            // SAFETY: as above.
+            let m = unsafe { s.load(mass, c) };
+            let valid = s.first(end - c as u32);
+            for k in 0..K {
                 let mut r2 = s.splat(0.0);
                 for d in 0..V::DIM {
-                    // SAFETY: c < end <= len, and every array holds len + LANES values.
-                    let t = s.sub(xi[d], unsafe { s.load(x[d], c) });
+                    let t = s.sub(xi[k][d], xs[d]);
                     r2 = s.mul_add(t, t, r2);
                 }
                 let w = s.sub(h2, r2);
-                // SAFETY: as above.
-                let term = s.mul(s.mul(s.mul(w, w), w), unsafe { s.load(mass, c) });
-                let ok = s.and(s.first(end - c as u32), s.lt(r2, h2));
-                acc = s.add(acc, s.keep(term, ok));
-                c += LANES;
+                let term = s.mul(s.mul(s.mul(w, w), w), m);
+                acc[k] = s.add(acc[k], s.keep(term, s.and(valid, s.lt(r2, h2))));
             }
+            c += LANES;
         }
-        *rho = ctx.poly6 * s.sum(acc);
     }
+    let mut rho = [0.0; K];
+    for k in 0..K {
+        rho[k] = ctx.poly6 * s.sum(acc[k]);
+    }
+    rho
 }
 
 #[inline(always)]
@@ -249,62 +331,122 @@ fn force_chunk<V: Vector, L: Lanes>(
     first: usize,
     out: &mut [&mut [f32]; 3],
 ) {
-    let (h, h2, zero) = (s.splat(ctx.h), s.splat(ctx.h2), s.splat(0.0));
-    let (x, v) = (ctx.x, ctx.v);
+    let len = out[0].len();
     let mut cell = u32::MAX;
     let mut ranges = grid.candidate_ranges(first);
-    for o in 0..out[0].len() {
+    let mut o = 0;
+    while o < len {
         let i = first + o;
         if grid.cell_of(i) != cell {
             cell = grid.cell_of(i);
             ranges = grid.candidate_ranges(i);
         }
-        let xi: [L::F; 3] = std::array::from_fn(|d| s.splat(if d < V::DIM { x[d][i] } else { 0.0 }));
-        let vi: [L::F; 3] = std::array::from_fn(|d| s.splat(if d < V::DIM { v[d][i] } else { 0.0 }));
-        let pi = s.splat(ctx.pressure[i]);
-        let mui = s.splat(ctx.fluids[ctx.fluid[i] as usize].viscosity);
-        let mut ap = [zero; 3];
-        let mut av = [zero; 3];
-        for &(start, end) in ranges.as_slice() {
-            // One bounds check per range; the loads below stay inside the padded arrays.
-            assert!(end as usize <= ctx.len);
-            let mut c = start as usize;
-            while c < end as usize {
-                let mut dx = [zero; 3];
-                let mut r2 = zero;
+        if force_group_of::<V>() >= 4 && o + 3 < len && grid.cell_of(i + 3) == cell {
+            let a = force_group::<V, L, 4>(s, ctx, &ranges, i);
+            for k in 0..4 {
                 for d in 0..V::DIM {
-                    // SAFETY: c < end <= len, and every array holds len + LANES values.
-                    dx[d] = s.sub(xi[d], unsafe { s.load(x[d], c) });
-                    r2 = s.mul_add(dx[d], dx[d], r2);
+                    out[d][o + k] = a[k][d];
+                }
+            }
+            o += 4;
+        } else if force_group_of::<V>() >= 2 && o + 1 < len && grid.cell_of(i + 1) == cell {
+            let a = force_group::<V, L, 2>(s, ctx, &ranges, i);
+            for k in 0..2 {
+                for d in 0..V::DIM {
+                    out[d][o + k] = a[k][d];
+                }
+            }
+            o += 2;
+        } else {
+            let a = force_group::<V, L, 1>(s, ctx, &ranges, i);
+            for d in 0..V::DIM {
+                out[d][o] = a[0][d];
+            }
+            o += 1;
+        }
+    }
+}
+
+/// Accelerations of the `K` particles from slot `i`, which share the candidate `ranges`.
+#[inline(always)]
+fn force_group<V: Vector, L: Lanes, const K: usize>(
+    s: L,
+    ctx: &ForceCtx<'_, V>,
+    ranges: &CandidateRanges,
+    i: usize,
+) -> [[f32; 3]; K] {
+    // No closures in here (see density_group).
+    let (h, h2, zero) = (s.splat(ctx.h), s.splat(ctx.h2), s.splat(0.0));
+    let (x, v) = (ctx.x, ctx.v);
+    let (mut xi, mut vi) = ([[zero; 3]; K], [[zero; 3]; K]);
+    let (mut pi, mut mui) = ([zero; K], [zero; K]);
+    for k in 0..K {
+        for d in 0..V::DIM {
+            xi[k][d] = s.splat(x[d][i + k]);
+            vi[k][d] = s.splat(v[d][i + k]);
+        }
+        pi[k] = s.splat(ctx.pressure[i + k]);
+        mui[k] = s.splat(ctx.fluids[ctx.fluid[i + k] as usize].viscosity);
+    }
+    let mut ap = [[zero; 3]; K];
+    let mut av = [[zero; 3]; K];
+    for &(start, end) in ranges.as_slice() {
+        // One bounds check per range; the loads below stay inside the padded arrays.
+        assert!(end as usize <= ctx.len);
+        let mut c = start as usize;
+        while c < end as usize {
+            let mut xs = [zero; 3];
+            for d in 0..V::DIM {
+                // SAFETY: c < end <= len, and every array holds len + LANES values.
+                xs[d] = unsafe { s.load(x[d], c) };
+            }
+            let valid = s.first(end - c as u32);
+            let mut dx = [[zero; 3]; K];
+            let mut r2 = [zero; K];
+            let mut ok = [valid; K];
+            let mut any = false;
+            for k in 0..K {
+                for d in 0..V::DIM {
+                    dx[k][d] = s.sub(xi[k][d], xs[d]);
+                    r2[k] = s.mul_add(dx[k][d], dx[k][d], r2[k]);
                 }
                 // r2 > 0 skips the particle itself (and exact duplicates, whose direction is
                 // undefined).
-                let ok = s.and(s.and(s.first(end - c as u32), s.lt(r2, h2)), s.lt(zero, r2));
-                // Many chunks of a 3D neighbourhood hold no neighbour: skip their sqrt and
-                // division. They would only add exact zeros, so the bits do not change.
-                if s.any(ok) {
-                    let r = s.sqrt(r2);
-                    let q = s.sub(h, r);
+                ok[k] = s.and(s.and(valid, s.lt(r2[k], h2)), s.lt(zero, r2[k]));
+                any |= s.any(ok[k]);
+            }
+            // Many chunks of a 3D neighbourhood hold no neighbour: skip their sqrt and
+            // division. They would only add exact zeros, so the bits do not change.
+            if any {
+                // SAFETY: as above.
+                let (vol, pvol, mvol) =
+                    unsafe { (s.load(ctx.volume, c), s.load(ctx.pressure_volume, c), s.load(ctx.viscosity_volume, c)) };
+                let mut vs = [zero; 3];
+                for d in 0..V::DIM {
                     // SAFETY: as above.
-                    let (vol, pvol, mvol) = unsafe {
-                        (s.load(ctx.volume, c), s.load(ctx.pressure_volume, c), s.load(ctx.viscosity_volume, c))
-                    };
-                    let fp = s.keep(s.mul(s.mul_add(pi, vol, pvol), s.div(s.mul(q, q), r)), ok);
-                    let fv = s.keep(s.mul(s.mul_add(mui, vol, mvol), q), ok);
+                    vs[d] = unsafe { s.load(v[d], c) };
+                }
+                for k in 0..K {
+                    let r = s.sqrt(r2[k]);
+                    let q = s.sub(h, r);
+                    let fp = s.keep(s.mul(s.mul_add(pi[k], vol, pvol), s.div(s.mul(q, q), r)), ok[k]);
+                    let fv = s.keep(s.mul(s.mul_add(mui[k], vol, mvol), q), ok[k]);
                     for d in 0..V::DIM {
-                        // SAFETY: as above.
-                        let vj = unsafe { s.load(v[d], c) };
-                        ap[d] = s.mul_add(fp, dx[d], ap[d]);
-                        av[d] = s.mul_add(fv, s.sub(vj, vi[d]), av[d]);
+                        ap[k][d] = s.mul_add(fp, dx[k][d], ap[k][d]);
+                        av[k][d] = s.mul_add(fv, s.sub(vs[d], vi[k][d]), av[k][d]);
                     }
                 }
-                c += LANES;
             }
-        }
-        let scale = 0.5 / ctx.density[i];
-        let g = ctx.gravity.to_xyz();
-        for d in 0..V::DIM {
-            out[d][o] = (ctx.spiky * s.sum(ap[d]) + ctx.visc * s.sum(av[d])) * scale + g[d];
+            c += LANES;
         }
     }
+    let g = ctx.gravity.to_xyz();
+    let mut a = [[0.0; 3]; K];
+    for k in 0..K {
+        let scale = 0.5 / ctx.density[i + k];
+        for d in 0..V::DIM {
+            a[k][d] = (ctx.spiky * s.sum(ap[k][d]) + ctx.visc * s.sum(av[k][d])) * scale + g[d];
+        }
+    }
+    a
 }

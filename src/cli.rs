@@ -232,8 +232,12 @@ fn render(args: RenderArgs, quiet: bool) -> Result<()> {
         writeln!(file, "{}", summary_json(&summary)).with_context(|| format!("writing {}", path.display()))?;
         file.commit()?;
     }
-    result.with_context(|| format!("rendering scene {}", scene.origin))?;
-    Ok(())
+    match result {
+        Ok(_) => Ok(()),
+        // The instability report is the message: step, time, particle, quantity, suggested dt.
+        Err(e @ RunError::Unstable { .. }) => Err(e.into()),
+        Err(e) => Err(anyhow::Error::new(e).context(format!("rendering scene {}", scene.origin))),
+    }
 }
 
 /// The run summary as JSON: `particles`, `steps`, `frames`, `wall_s`, then the split of the time
@@ -334,36 +338,41 @@ fn list_scenes() {
     println!("\nRender one with `liquidlight render NAME` or `liquidlight render scenes/NAME.toml`.");
 }
 
-/// The indicatif progress bar on stderr; hidden when stderr is not a terminal or with --quiet.
-struct Bar(ProgressBar);
+/// The indicatif progress bar on stderr, in simulated milliseconds; hidden when stderr is not
+/// a terminal or with --quiet.
+struct Bar {
+    bar: ProgressBar,
+    start: std::time::Instant,
+}
 
 impl Bar {
     fn new(quiet: bool) -> Self {
         let target = if quiet { ProgressDrawTarget::hidden() } else { ProgressDrawTarget::stderr() };
         let bar = ProgressBar::with_draw_target(None, target);
         bar.set_style(
-            ProgressStyle::with_template("{bar:30.cyan/blue} {pos}/{len} steps  {msg}  ETA {eta}")
+            ProgressStyle::with_template("{bar:30.cyan/blue} {msg}  ETA {eta}")
                 .expect("valid template")
                 .progress_chars("█▉▊▋▌▍▎▏ "),
         );
-        Bar(bar)
+        Bar { bar, start: std::time::Instant::now() }
     }
 }
 
 impl Progress for Bar {
-    fn start(&self, steps: u64) {
-        self.0.set_length(steps);
-        self.0.set_message("t = 0.00 s");
+    fn start(&self, duration: f64) {
+        self.bar.set_length((duration * 1000.0).round().max(1.0) as u64);
+        self.bar.set_message(format!("t = 0.00 of {duration} s"));
     }
     fn step(&self, step: u64, time: f64) {
-        self.0.set_position(step);
+        self.bar.set_position((time * 1000.0) as u64);
         if step.is_multiple_of(8) {
-            let rate = self.0.per_sec();
-            self.0.set_message(format!("t = {time:.2} s  {rate:.0} steps/s"));
+            let rate = step as f64 / self.start.elapsed().as_secs_f64().max(1e-9);
+            let total = self.bar.length().unwrap_or(0) as f64 / 1000.0;
+            self.bar.set_message(format!("t = {time:.2} of {total} s  step {step}  {rate:.0} steps/s"));
         }
     }
     fn finish(&self) {
-        self.0.finish_and_clear();
+        self.bar.finish_and_clear();
     }
 }
 

@@ -14,7 +14,8 @@ use crate::sim::{ParticleView, PhaseTimes, Unstable, Vector, World};
 
 /// Receives progress of a run; the CLI draws a bar with it, tests ignore it.
 pub trait Progress {
-    fn start(&self, _steps: u64) {}
+    /// The run will simulate `duration` seconds.
+    fn start(&self, _duration: f64) {}
     fn step(&self, _step: u64, _time: f64) {}
     fn finish(&self) {}
 }
@@ -78,15 +79,27 @@ fn run_in<V: Vector>(scene: &Scene, plan: &OutputPlan, progress: &dyn Progress) 
     let mut out =
         OutputThread::spawn(plan.clone(), scene.render.fps, (scene.render.width, scene.render.height), colours);
     let (steps, frames) = (scene.steps(), scene.frame_count());
+    let adaptive = scene.time.adaptive.is_some();
+    let duration = scene.time.duration;
+    let frame_time = |k: u64| k as f64 / scene.render.fps;
+    // Adaptive steps end exactly on frame times, up to rounding of the running time.
+    let reached = |t: f64, target: f64| t >= target - 1e-9 * target.max(1.0);
     let mut summary = Summary { particles: world.len(), ..Summary::default() };
     let mut next_frame = 0;
     let mut blowup = None;
-    progress.start(steps);
-    for n in 0..=steps {
-        while next_frame < frames && scene.frame_step(next_frame) <= n {
-            let t0 = Instant::now();
-            world.update_forces();
-            summary.simulate_s += t0.elapsed().as_secs_f64();
+    progress.start(duration);
+    loop {
+        let t0 = Instant::now();
+        let forces = world.update_forces();
+        summary.simulate_s += t0.elapsed().as_secs_f64();
+        if let Err(e) = forces {
+            blowup = Some(e);
+            break;
+        }
+        let due = |k: u64, world: &World<V>| {
+            if adaptive { reached(world.time(), frame_time(k)) } else { scene.frame_step(k) <= world.step_index() }
+        };
+        while next_frame < frames && due(next_frame, &world) {
             let time = world.time();
             let view = world.view();
             if let Some(r) = renderer.as_mut() {
@@ -108,11 +121,19 @@ fn run_in<V: Vector>(scene: &Scene, plan: &OutputPlan, progress: &dyn Progress) 
             next_frame += 1;
             summary.frames = next_frame;
         }
-        if n == steps {
+        let done = if adaptive { reached(world.time(), duration) } else { world.step_index() >= steps };
+        if done {
             break;
         }
         let t0 = Instant::now();
-        let stepped = world.step();
+        let stepped = if adaptive {
+            // Never step past the next frame or the end.
+            let target = if next_frame < frames { frame_time(next_frame).min(duration) } else { duration };
+            let dt = world.stable_dt().min((target - world.time()) as f32);
+            world.step_by(dt)
+        } else {
+            world.step()
+        };
         summary.simulate_s += t0.elapsed().as_secs_f64();
         summary.steps = world.step_index();
         progress.step(summary.steps, world.time());

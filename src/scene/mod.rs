@@ -12,7 +12,7 @@ use std::fmt;
 use std::path::Path;
 
 pub use builtin::{BUILTIN, Builtin, DEFAULT_SCENE, builtin};
-pub use schema::{ColourMode, Placement, Projection};
+pub use schema::{ColourMode, Integrator, Placement, Projection};
 
 /// sRGB colour, 8 bits per channel.
 pub type Rgb = [u8; 3];
@@ -38,8 +38,12 @@ pub struct Scene {
 
 #[derive(Clone, Debug)]
 pub struct TimeSettings {
+    /// The step; with `adaptive`, the largest step.
     pub dt: f32,
     pub duration: f64,
+    pub integrator: Integrator,
+    /// Steps chosen each step from the CFL, force and viscous limits, with this CFL number.
+    pub adaptive: Option<f32>,
 }
 
 #[derive(Clone, Debug)]

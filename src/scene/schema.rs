@@ -27,6 +27,19 @@ pub struct RawScene {
 pub struct RawTime {
     pub dt: f64,
     pub duration: f64,
+    pub integrator: Option<Integrator>,
+    pub adaptive: Option<bool>,
+    pub cfl: Option<f64>,
+}
+
+/// Time integration scheme.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Integrator {
+    /// Kick-drift leap-frog with the Euler half-step start (thesis §2.2.4).
+    Leapfrog,
+    /// Forward Euler (thesis eq. 2.25): x += dt v, v += dt a; kept for comparison.
+    Euler,
 }
 
 #[derive(Debug, Deserialize)]

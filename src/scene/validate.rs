@@ -7,7 +7,7 @@ use toml::Spanned;
 use toml::de::DeTable;
 
 use super::locate::{KeyPath, line_col, path_at, span_of};
-use super::schema::{Placement, Projection, RawRender, RawScene};
+use super::schema::{Integrator, Placement, Projection, RawRender, RawScene};
 use super::{
     Barrier, Block, ColourMode, Diagnostic, Fill, Fluid, MAX_PARTICLES, RenderSettings, Rgb, Scene, SceneError,
     TimeSettings, WorldSettings,
@@ -209,7 +209,17 @@ impl Checker {
         let fluids = self.fluids(&raw);
         let blocks = self.blocks(&raw, &fluids, &world, dim);
         let barriers = self.barriers(&raw, &world);
-        let time = TimeSettings { dt, duration: f64::from(duration) };
+        let t = &raw.time;
+        let cfl = t.cfl.map(|c| self.in_range(KeyPath::table("time", "cfl"), c, 0.01, 1.0));
+        if cfl.is_some() && t.adaptive != Some(true) {
+            self.err(KeyPath::table("time", "cfl"), "only applies with adaptive = true");
+        }
+        let time = TimeSettings {
+            dt,
+            duration: f64::from(duration),
+            integrator: t.integrator.unwrap_or(Integrator::Leapfrog),
+            adaptive: (t.adaptive == Some(true)).then(|| cfl.unwrap_or(0.4)),
+        };
         let render = self.render(&raw.render, dim, &fluids, &blocks, &world, &time);
 
         let name = raw.name.unwrap_or_else(|| {

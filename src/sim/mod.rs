@@ -26,11 +26,11 @@ use rayon::prelude::*;
 use boundary::Boundaries;
 use disjoint::{Disjoint, components};
 use grid::Grid;
-use integrator::{leapfrog, velocity_at_t};
+use integrator::{Scheme, advance, velocity_at_t};
 use kernels::Muller2003Kernels;
 use muller2003::{FluidConstants, LANES, Muller2003, chunk_for};
 
-use crate::scene::Scene;
+use crate::scene::{Integrator, Scene};
 
 /// The instruction set the solver's lane loops run with on this machine, chosen at run time;
 /// every choice gives the same bits.
@@ -47,19 +47,42 @@ pub fn simd_path() -> &'static str {
     "portable"
 }
 
-/// A simulation that went non-finite: where and what, so the user can fix the scene.
+/// A simulation that blew up: where, what, and the time step that would have been stable.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 #[error(
-    "the simulation became unstable at step {step} (t = {time:.4} s): particle {particle} has a \
-     non-finite {quantity}; try a smaller [time] dt (now {dt} s) or a lower stiffness"
+    "the simulation became unstable at step {step} (t = {time:.4} s): particle {particle} has {what}; \
+     the CFL condition suggests [time] dt ≤ {suggested_dt:.3e} s (it was {dt:.3e} s), or set \
+     [time] adaptive = true"
 )]
 pub struct Unstable {
     pub step: u64,
     pub time: f64,
     /// Particle id (its index in block order).
     pub particle: u32,
+    /// `position`, `velocity`, `speed` or `density`.
     pub quantity: &'static str,
+    /// The quantity and its value in words, e.g. "a non-finite velocity" or "density 3.1e6
+    /// (the guard's limit is 2.9e4)".
+    pub what: String,
     pub dt: f32,
+    /// From the last state that was still sound.
+    pub suggested_dt: f32,
+}
+
+/// The guard's limits: beyond either, a step has blown up.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Guard {
+    /// A particle moving more than this many support radii in one step.
+    pub speed_radii_per_step: f32,
+    /// A density above this many times max(ρ0, the largest initial density).
+    pub density_factor: f32,
+}
+
+impl Default for Guard {
+    fn default() -> Self {
+        // Catastrophe detectors: a sound run of any scene stays orders of magnitude below.
+        Guard { speed_radii_per_step: 10.0, density_factor: 1000.0 }
+    }
 }
 
 /// Barrier as the simulation needs it.
@@ -110,6 +133,22 @@ pub struct World<V: Vector> {
     bounds: Option<(V, V)>,
     /// Every particle is of one fluid (so mass and fluid index need no reordering).
     single_fluid: bool,
+    scheme: Integrator,
+    /// CFL number of adaptive stepping.
+    adaptive: Option<f32>,
+    /// Simulated time: step × dt for a fixed step (exact), the running sum when adaptive.
+    time: f64,
+    /// The step taken last (leap-frog needs it for the reported velocity and the next kick).
+    last_dt: f32,
+    guard: Guard,
+    /// Set at the first density pass: the guard's density limit.
+    density_limit: Option<f32>,
+    /// Largest speed (after the last step) and acceleration (at the current state).
+    max_speed: f32,
+    max_accel: f32,
+    /// Sound speed √k and kinematic viscosity μ/ρ0, each the largest over the fluids.
+    sound_speed: f32,
+    kinematic_viscosity: f32,
     timings: PhaseTimes,
     _dim: PhantomData<V>,
 }
@@ -135,8 +174,9 @@ pub struct ParticleView<'a, V: Vector> {
     x: [&'a [f32]; 3],
     v: [&'a [f32]; 3],
     a: [&'a [f32]; 3],
-    dt: f32,
+    last_dt: f32,
     started: bool,
+    leapfrog: bool,
     _dim: PhantomData<V>,
 }
 
@@ -163,7 +203,7 @@ impl<V: Vector> ParticleView<'_, V> {
     /// Velocity at the current time: the mean of the two half-step velocities around it.
     #[inline]
     pub fn velocity(&self, i: usize) -> V {
-        velocity_at_t(gather(&self.v, i), gather(&self.a, i), self.dt, self.started)
+        velocity_at_t(gather(&self.v, i), gather(&self.a, i), self.last_dt, self.started, self.leapfrog)
     }
 }
 
@@ -225,6 +265,16 @@ impl<V: Vector> World<V> {
             forces_fresh: false,
             bounds: None,
             single_fluid: scene.fluids.len() == 1,
+            scheme: scene.time.integrator,
+            adaptive: scene.time.adaptive,
+            time: 0.0,
+            last_dt: scene.time.dt,
+            guard: Guard::default(),
+            density_limit: None,
+            max_speed: init.velocities.iter().map(|v| v.iter().map(|c| c * c).sum::<f32>()).fold(0.0, f32::max).sqrt(),
+            max_accel: 0.0,
+            sound_speed: scene.fluids.iter().map(|f| f.stiffness.sqrt()).fold(0.0, f32::max),
+            kinematic_viscosity: scene.fluids.iter().map(|f| f.viscosity / f.rest_density).fold(0.0, f32::max),
             timings: PhaseTimes::default(),
             _dim: PhantomData,
         }
@@ -242,7 +292,32 @@ impl<V: Vector> World<V> {
     }
     /// Simulated time in seconds.
     pub fn time(&self) -> f64 {
-        self.step as f64 * f64::from(self.dt)
+        if self.adaptive.is_some() { self.time } else { self.step as f64 * f64::from(self.dt) }
+    }
+
+    /// Replaces the guard's limits (tests and benchmarks probe with other ones).
+    pub fn set_guard(&mut self, guard: Guard) {
+        self.guard = guard;
+    }
+
+    /// The step the CFL, force and viscous conditions allow at the current state, at most the
+    /// scene's dt: min(cfl·h/(c + v_max), 0.25·√(h/a_max), 0.125·h²/ν). `cfl` is the scene's
+    /// (0.4 by default).
+    pub fn stable_dt(&self) -> f32 {
+        let h = self.solver.kernels.h;
+        let cfl = self.adaptive.unwrap_or(0.4);
+        let mut dt = self.dt;
+        let signal = self.sound_speed + self.max_speed;
+        if signal > 0.0 {
+            dt = dt.min(cfl * h / signal);
+        }
+        if self.max_accel > 0.0 {
+            dt = dt.min(0.25 * (h / self.max_accel).sqrt());
+        }
+        if self.kinematic_viscosity > 0.0 {
+            dt = dt.min(0.125 * h * h / self.kinematic_viscosity);
+        }
+        dt
     }
 
     /// Gravity at time `t`: the scene's vector turned about the view axis by ω·t.
@@ -259,19 +334,26 @@ impl<V: Vector> World<V> {
     }
 
     /// Brings density and accelerations up to the current positions (once per time level).
-    pub fn update_forces(&mut self) {
+    /// Fails if a density went beyond the guard's limit.
+    pub fn update_forces(&mut self) -> Result<(), Unstable> {
         if self.forces_fresh {
-            return;
+            return Ok(());
         }
         let t0 = Instant::now();
         self.sort_into_cells();
         let t1 = Instant::now();
         let n = self.n;
-        self.solver.density(&self.grid, refs(&self.x), &self.mass, &self.fluid, &mut self.density);
+        let limit = self.density_limit.unwrap_or(f32::INFINITY);
+        let (max_density, bad) =
+            self.solver.density(&self.grid, refs(&self.x), &self.mass, &self.fluid, &mut self.density, limit);
+        if self.density_limit.is_none() {
+            let rest = self.solver.max_rest_density();
+            self.density_limit = Some(self.guard.density_factor * rest.max(max_density));
+        }
         let t2 = Instant::now();
         let gravity = self.gravity_at(self.time());
         let acc = components(&mut self.a, V::DIM);
-        self.solver.accelerations(
+        let max_accel2 = self.solver.accelerations(
             &self.grid,
             refs(&self.x),
             refs(&self.v),
@@ -286,38 +368,82 @@ impl<V: Vector> World<V> {
         self.timings.density += (t2 - t1).as_secs_f64();
         self.timings.forces += (t3 - t2).as_secs_f64();
         self.forces_fresh = true;
+        if let Some(slot) = bad {
+            let rho = self.density[slot];
+            let what = if rho.is_finite() {
+                format!("density {rho:.3e} (the guard's limit is {limit:.3e})")
+            } else {
+                "a non-finite density".to_owned()
+            };
+            return Err(self.unstable(slot, "density", what));
+        }
+        self.max_accel = max_accel2.sqrt();
+        Ok(())
     }
 
-    /// Advances the simulation by one time step.
+    fn unstable(&self, slot: usize, quantity: &'static str, what: String) -> Unstable {
+        Unstable {
+            step: self.step,
+            time: self.time(),
+            particle: self.id[slot],
+            quantity,
+            what,
+            dt: self.last_dt,
+            // max_speed and max_accel still describe the last sound state.
+            suggested_dt: self.stable_dt(),
+        }
+    }
+
+    /// Advances by one step: the scene's dt, or the stable one if the scene is adaptive.
     pub fn step(&mut self) -> Result<(), Unstable> {
-        self.update_forces();
+        self.update_forces()?;
+        let dt = if self.adaptive.is_some() { self.stable_dt() } else { self.dt };
+        self.step_by(dt)
+    }
+
+    /// Advances by a step of `dt` seconds (an adaptive run shortens steps to land on frames).
+    pub fn step_by(&mut self, dt: f32) -> Result<(), Unstable> {
+        self.update_forces()?;
         let t = self.time();
         self.walls.barriers.clear();
         self.walls.barriers.extend(self.barriers.iter().filter(|b| b.release_at.is_none_or(|r| t < r)).map(|b| b.x));
+        let scheme = match self.scheme {
+            Integrator::Leapfrog if self.step == 0 => Scheme::LeapFrog { kick: 0.5 * dt },
+            // Exactly dt when the step is fixed.
+            Integrator::Leapfrog => Scheme::LeapFrog { kick: 0.5 * (self.last_dt + dt) },
+            Integrator::Euler => Scheme::Euler,
+        };
+        let speed_limit = self.guard.speed_radii_per_step * self.solver.kernels.h / dt;
         let t0 = Instant::now();
         let (x, v) = (components(&mut self.x, V::DIM), components(&mut self.v, V::DIM));
-        let report = leapfrog(x, v, refs(&self.a), self.n, self.dt, self.step == 0, &self.walls);
+        let report = advance(x, v, refs(&self.a), self.n, dt, scheme, speed_limit, &self.walls);
         self.timings.integrate += t0.elapsed().as_secs_f64();
-        let blowup = report.blowup;
         // Non-finite bounds (a blow-up) would make no grid: let the grid recompute them.
         self.bounds = (report.bounds.0.is_finite() && report.bounds.1.is_finite()).then_some(report.bounds);
         self.step += 1;
+        self.time += f64::from(dt);
+        self.last_dt = dt;
         self.forces_fresh = false;
-        match blowup {
-            None => Ok(()),
-            Some(b) => Err(Unstable {
-                step: self.step,
-                time: self.time(),
-                particle: self.id[b.slot],
-                quantity: b.quantity,
-                dt: self.dt,
-            }),
+        match report.blowup {
+            None => {
+                self.max_speed = report.max_speed2.sqrt();
+                Ok(())
+            }
+            Some(b) => {
+                let what = match b.quantity {
+                    "speed" => format!("speed {:.3e} m/s (the guard's limit is {speed_limit:.3e})", b.value),
+                    q => format!("a non-finite {q}"),
+                };
+                Err(self.unstable(b.slot, b.quantity, what))
+            }
         }
     }
 
     /// The particles at the current time (forces are brought up to date first).
     pub fn view(&mut self) -> ParticleView<'_, V> {
-        self.update_forces();
+        // A density blow-up has been reported by `update_forces` or `step` already; the view
+        // shows the state as it is.
+        let _ = self.update_forces();
         ParticleView {
             densities: &self.density,
             pressures: self.solver.pressure(),
@@ -326,8 +452,9 @@ impl<V: Vector> World<V> {
             x: refs(&self.x),
             v: refs(&self.v),
             a: refs(&self.a),
-            dt: self.dt,
+            last_dt: self.last_dt,
             started: self.step > 0,
+            leapfrog: self.scheme == Integrator::Leapfrog,
             _dim: PhantomData,
         }
     }
@@ -340,7 +467,7 @@ impl<V: Vector> World<V> {
     /// Mean neighbours (0 < r < h) and mean grid candidates (self included) per particle, at
     /// the current positions. A diagnostic for benchmarks, not used by the solver.
     pub fn neighbour_stats(&mut self) -> (f64, f64) {
-        self.update_forces();
+        let _ = self.update_forces();
         let h2 = self.solver.kernels.h2;
         let (x, grid) = (refs(&self.x), &self.grid);
         let (pairs, candidates) = (0..self.n)
@@ -461,7 +588,7 @@ mod tests {
 
     /// Σ m_i a_i over all particles, and Σ |m_i a_i| for scale.
     fn total_force<V: Vector>(world: &mut World<V>) -> (V, f32) {
-        world.update_forces();
+        world.update_forces().unwrap();
         let mut sum = V::ZERO;
         let mut scale = 0.0;
         for i in 0..world.len() {

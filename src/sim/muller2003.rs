@@ -65,13 +65,19 @@ impl Muller2003 {
         }
     }
 
+    /// The largest rest density of the fluids.
+    pub fn max_rest_density(&self) -> f32 {
+        self.fluids.iter().map(|f| f.rest_density).fold(0.0, f32::max)
+    }
+
     /// Pressure of each particle from the last density pass.
     pub fn pressure(&self) -> &[f32] {
         &self.pressure[..self.pressure.len().saturating_sub(LANES)]
     }
 
     /// Summation density into `density`, and the per-particle terms of the force pass. `x` and
-    /// `mass` are cell-sorted and padded by `LANES`.
+    /// `mass` are cell-sorted and padded by `LANES`. Returns the largest density and the first
+    /// slot whose density is not finite or exceeds `limit`.
     pub fn density<V: Vector>(
         &mut self,
         grid: &Grid<V>,
@@ -79,7 +85,8 @@ impl Muller2003 {
         mass: &[f32],
         fluid: &[u16],
         density: &mut [f32],
-    ) {
+        limit: f32,
+    ) -> (f32, Option<usize>) {
         let n = density.len();
         for v in [&mut self.pressure, &mut self.volume, &mut self.pressure_volume, &mut self.viscosity_volume] {
             v.clear();
@@ -108,8 +115,9 @@ impl Muller2003 {
         )
             .into_par_iter()
             .enumerate()
-            .for_each(|(c, (rho, p, vol, pvol, mvol))| {
+            .map(|(c, (rho, p, vol, pvol, mvol))| {
                 dispatch(DensityJob { ctx: &ctx, grid, first: c * chunk, out: rho });
+                let (mut max, mut bad) = (0.0f32, None);
                 for o in 0..rho.len() {
                     let i = c * chunk + o;
                     let f = &ctx.fluids[fluid[i] as usize];
@@ -117,12 +125,18 @@ impl Muller2003 {
                     vol[o] = ctx.mass[i] / rho[o];
                     pvol[o] = p[o] * vol[o];
                     mvol[o] = f.viscosity * vol[o];
+                    max = max.max(rho[o]);
+                    if bad.is_none() && !(rho[o] <= limit) {
+                        bad = Some(i);
+                    }
                 }
-            });
+                (max, bad)
+            })
+            .reduce(|| (0.0, None), |a, b| (a.0.max(b.0), a.1.or(b.1)))
     }
 
     /// Accelerations of the `n` particles, gravity included, into the components `acc`. `x` and
-    /// `v` are cell-sorted and padded by `LANES`.
+    /// `v` are cell-sorted and padded by `LANES`. Returns the largest squared acceleration.
     #[allow(clippy::too_many_arguments)]
     pub fn accelerations<V: Vector>(
         &self,
@@ -134,7 +148,7 @@ impl Muller2003 {
         gravity: V,
         acc: [Disjoint<'_, f32>; 3],
         n: usize,
-    ) {
+    ) -> f32 {
         let k = &self.kernels;
         // The lane loops read up to LANES past any slot without bounds checks: prove the padding.
         for d in 0..V::DIM {
@@ -162,13 +176,26 @@ impl Muller2003 {
             gravity,
         };
         let chunk = chunk_for(n);
-        (0..n.div_ceil(chunk)).into_par_iter().for_each(|c| {
-            let range = c * chunk..((c + 1) * chunk).min(n);
-            // SAFETY: every task takes its own chunk of indices, so the ranges are disjoint.
-            let mut out: [&mut [f32]; 3] =
-                std::array::from_fn(|d| if d < V::DIM { unsafe { acc[d].range(range.clone()) } } else { &mut [] });
-            dispatch(ForceJob { ctx: &ctx, grid, first: range.start, out: &mut out });
-        });
+        (0..n.div_ceil(chunk))
+            .into_par_iter()
+            .map(|c| {
+                let range = c * chunk..((c + 1) * chunk).min(n);
+                // SAFETY: every task takes its own chunk of indices, so the ranges are disjoint.
+                let mut out: [&mut [f32]; 3] =
+                    std::array::from_fn(|d| if d < V::DIM { unsafe { acc[d].range(range.clone()) } } else { &mut [] });
+                dispatch(ForceJob { ctx: &ctx, grid, first: range.start, out: &mut out });
+                let mut max = 0.0f32;
+                for o in 0..range.len() {
+                    let mut a2 = 0.0;
+                    for d in 0..V::DIM {
+                        a2 += out[d][o] * out[d][o];
+                    }
+                    // f32::max ignores NaN: a non-finite acceleration shows in the integrator.
+                    max = max.max(a2);
+                }
+                max
+            })
+            .reduce(|| 0.0, f32::max)
     }
 }
 

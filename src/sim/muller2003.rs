@@ -126,7 +126,7 @@ impl Muller2003 {
                     pvol[o] = p[o] * vol[o];
                     mvol[o] = f.viscosity * vol[o];
                     max = max.max(rho[o]);
-                    if bad.is_none() && !(rho[o] <= limit) {
+                    if bad.is_none() && (rho[o].is_nan() || rho[o] > limit) {
                         bad = Some(i);
                     }
                 }

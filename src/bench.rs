@@ -28,7 +28,7 @@ const CASES: &[Case] = &[
 ];
 
 /// The command: PNG frames and a GIF.
-const WITH_FRAMES: &[&str] = &["--gif", "{tmp}/out.gif", "--out", "{tmp}/frames"];
+const WITH_FRAMES: &[&str] = &["--gif", "{tmp}/out.gif", "--out", "{tmp}/frames", "--force"];
 
 /// Options of `liquidlight bench --speed`.
 #[derive(Debug, Clone)]

@@ -18,6 +18,11 @@ use crate::sim::World;
 
 /// Exit code of a run stopped because the simulation went unstable (frames before it are kept).
 pub const EXIT_UNSTABLE: u8 = 3;
+/// Exit code of a run stopped by Ctrl-C (the shell's 128 + SIGINT).
+pub const EXIT_INTERRUPTED: u8 = 130;
+
+/// Set by the Ctrl-C handler; the running render stops at the next step.
+static STOP: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
 
 #[derive(Debug, Parser)]
 #[command(
@@ -27,7 +32,7 @@ pub const EXIT_UNSTABLE: u8 = 3;
     long_about = "Simulate fluids with SPH (smoothed-particle hydrodynamics) and render colour-mapped \
 frame sequences, headless.\n\nStart with `liquidlight render` (the thesis dam break into ./liquidlight-out/), \
 `liquidlight scenes` for the shipped scenes, and `liquidlight keys` for every scene-file key.",
-    after_help = "Exit codes: 0 success, 1 bad input or I/O error, 2 bad command line, 3 the simulation went unstable (frames so far are kept)."
+    after_help = "Exit codes: 0 success, 1 bad input or I/O error, 2 bad command line, 3 the simulation went unstable, 130 interrupted by Ctrl-C (in both, the frames and GIF so far are kept, complete)."
 )]
 pub struct Cli {
     #[command(subcommand)]
@@ -99,6 +104,9 @@ struct RenderArgs {
     #[arg(long, value_name = "WxH", value_parser = parse_size, help_heading = "Overrides")]
     size: Option<(u32, u32)>,
 
+    /// Replace the outputs of an earlier run (its frame files are removed first).
+    #[arg(long, help_heading = "Outputs")]
+    force: bool,
     /// Also write {"particles", "steps", "frames", "wall_s"} of the run as JSON to FILE.
     #[arg(long, value_name = "FILE", help_heading = "Outputs")]
     summary_json: Option<PathBuf>,
@@ -144,6 +152,7 @@ where
 pub fn exit_code(e: &anyhow::Error) -> u8 {
     match e.downcast_ref::<RunError>() {
         Some(RunError::Unstable { .. }) => EXIT_UNSTABLE,
+        Some(RunError::Interrupted { .. }) => EXIT_INTERRUPTED,
         _ => 1,
     }
 }
@@ -185,6 +194,7 @@ fn render(args: RenderArgs, quiet: bool) -> Result<()> {
             gif: args.gif.clone(),
             csv_dir: args.dump_csv.clone(),
             measure_neighbours: false,
+            overwrite: args.force,
         }
     } else {
         // `[render] frames = false` (benchmark scenes): nothing is rendered or written.
@@ -197,10 +207,18 @@ fn render(args: RenderArgs, quiet: bool) -> Result<()> {
     let threads = args.threads.map_or(0, usize::from);
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().context("cannot start worker threads")?;
     let bar = Bar::new(quiet);
+    // Ctrl-C asks the run to stop after the current step; the outputs are then finished. A
+    // second Ctrl-C quits at once: files still under their temporary names never appear under
+    // the real ones. (A second handler cannot be set in one process; the first one serves.)
+    let _ = ctrlc::set_handler(|| {
+        if STOP.swap(true, std::sync::atomic::Ordering::Relaxed) {
+            std::process::exit(i32::from(EXIT_INTERRUPTED));
+        }
+    });
     let result = pool.install(|| pipeline::run(&scene, &plan, &bar));
     let summary = match &result {
         Ok(s) => *s,
-        Err(RunError::Unstable { summary, .. }) => **summary,
+        Err(RunError::Unstable { summary, .. } | RunError::Interrupted { summary, .. }) => **summary,
         Err(RunError::Output(_)) => Default::default(),
     };
     if !quiet {
@@ -235,7 +253,7 @@ fn render(args: RenderArgs, quiet: bool) -> Result<()> {
     match result {
         Ok(_) => Ok(()),
         // The instability report is the message: step, time, particle, quantity, suggested dt.
-        Err(e @ RunError::Unstable { .. }) => Err(e.into()),
+        Err(e @ (RunError::Unstable { .. } | RunError::Interrupted { .. })) => Err(e.into()),
         Err(e) => Err(anyhow::Error::new(e).context(format!("rendering scene {}", scene.origin))),
     }
 }
@@ -373,6 +391,9 @@ impl Progress for Bar {
     }
     fn finish(&self) {
         self.bar.finish_and_clear();
+    }
+    fn should_stop(&self) -> bool {
+        STOP.load(std::sync::atomic::Ordering::Relaxed)
     }
 }
 

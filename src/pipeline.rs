@@ -18,6 +18,10 @@ pub trait Progress {
     fn start(&self, _duration: f64) {}
     fn step(&self, _step: u64, _time: f64) {}
     fn finish(&self) {}
+    /// Polled every step: true stops the run cleanly (Ctrl-C), keeping what was written.
+    fn should_stop(&self) -> bool {
+        false
+    }
 }
 
 /// Reports nothing.
@@ -58,6 +62,9 @@ pub enum RunError {
     /// The simulation blew up; every frame before it was written and the GIF finalised.
     #[error("{error}")]
     Unstable { error: Unstable, summary: Box<Summary> },
+    /// Stopped on request (Ctrl-C) after `summary.frames` frames, all of them written.
+    #[error("interrupted at t = {time:.3} s after {} frames; the frames and GIF written so far are complete", .summary.frames)]
+    Interrupted { time: f64, summary: Box<Summary> },
 }
 
 /// Runs `scene` to the outputs in `plan`.
@@ -87,6 +94,7 @@ fn run_in<V: Vector>(scene: &Scene, plan: &OutputPlan, progress: &dyn Progress) 
     let mut summary = Summary { particles: world.len(), ..Summary::default() };
     let mut next_frame = 0;
     let mut blowup = None;
+    let mut interrupted = false;
     progress.start(duration);
     loop {
         let t0 = Instant::now();
@@ -141,6 +149,10 @@ fn run_in<V: Vector>(scene: &Scene, plan: &OutputPlan, progress: &dyn Progress) 
             blowup = Some(e);
             break;
         }
+        if progress.should_stop() {
+            interrupted = true;
+            break;
+        }
     }
     progress.finish();
     summary.phases = world.timings();
@@ -150,8 +162,9 @@ fn run_in<V: Vector>(scene: &Scene, plan: &OutputPlan, progress: &dyn Progress) 
     summary.output = out.finish()?;
     summary.wall_s = start.elapsed().as_secs_f64();
     match blowup {
-        None => Ok(summary),
         Some(error) => Err(RunError::Unstable { error, summary: Box::new(summary) }),
+        None if interrupted => Err(RunError::Interrupted { time: world.time(), summary: Box::new(summary) }),
+        None => Ok(summary),
     }
 }
 

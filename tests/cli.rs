@@ -187,3 +187,54 @@ fn readme_documents_every_render_option() {
         assert!(readme.contains(&format!("`{flag}")), "README's CLI reference lacks {flag}");
     }
 }
+
+#[test]
+fn an_earlier_run_is_not_overwritten_without_force() {
+    let dir = workdir("force");
+    let first = liquidlight(&dir, &["render", "--duration", "0.2", "--gif", "a.gif"]);
+    assert!(first.status.success(), "{}", stderr(&first));
+    let again = liquidlight(&dir, &["render", "--duration", "0.1"]);
+    assert_eq!(again.status.code(), Some(1));
+    assert!(stderr(&again).contains("add --force to replace them"), "{}", stderr(&again));
+    let gif = liquidlight(&dir, &["render", "--duration", "0.1", "--no-png", "--gif", "a.gif"]);
+    assert!(stderr(&gif).contains("a.gif") && stderr(&gif).contains("--force"), "{}", stderr(&gif));
+    // With --force the shorter run replaces the longer one and leaves no stale frame behind.
+    let forced = liquidlight(&dir, &["render", "--duration", "0.1", "--force"]);
+    assert!(forced.status.success(), "{}", stderr(&forced));
+    let frames = std::fs::read_dir(dir.join("liquidlight-out")).unwrap().count();
+    assert_eq!(frames, 4, "t = 0 … 0.1 s at 30 fps");
+}
+
+#[test]
+fn ctrl_c_stops_cleanly_keeping_a_complete_gif() {
+    let dir = workdir("ctrl_c");
+    let child = Command::new(env!("CARGO_BIN_EXE_liquidlight"))
+        .current_dir(&dir)
+        .args(["render", "--quiet", "--gif", "out.gif", "--duration", "600"])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Wait for a few frames, then interrupt as a terminal would.
+    let frames = dir.join("liquidlight-out");
+    let start = std::time::Instant::now();
+    while std::fs::read_dir(&frames).map_or(0, |d| d.count()) < 5 {
+        assert!(start.elapsed().as_secs() < 60, "no frames appeared");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let status = Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    assert!(status.success());
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(130), "{}", stderr(&out));
+    assert!(stderr(&out).contains("interrupted at t ="), "{}", stderr(&out));
+    let pngs = std::fs::read_dir(&frames).unwrap().count();
+    let mut options = gif::DecodeOptions::new();
+    options.set_color_output(gif::ColorOutput::RGBA);
+    let mut decoder = options.read_info(std::fs::File::open(dir.join("out.gif")).unwrap()).unwrap();
+    let mut gif_frames = 0;
+    while decoder.read_next_frame().unwrap().is_some() {
+        gif_frames += 1;
+    }
+    assert_eq!(gif_frames, pngs, "every frame written is in the finished GIF");
+    let names: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name()).collect();
+    assert!(names.iter().all(|n| !n.to_string_lossy().ends_with(".partial")), "{names:?}");
+}

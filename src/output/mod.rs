@@ -40,6 +40,9 @@ pub struct OutputPlan {
     pub csv_dir: Option<PathBuf>,
     /// Also count neighbours at the end of the run (benchmarks report it).
     pub measure_neighbours: bool,
+    /// Replace outputs of an earlier run (`--force`): its frame files are removed first, so
+    /// none is left stale; otherwise existing outputs are refused.
+    pub overwrite: bool,
 }
 
 impl OutputPlan {
@@ -47,8 +50,42 @@ impl OutputPlan {
         self.png_dir.is_some() || self.gif.is_some()
     }
 
-    /// Creates the folders and proves they are writable before any simulation time is spent.
+    /// Creates the folders and proves they are writable before any simulation time is spent,
+    /// and refuses (or, with `overwrite`, clears) the outputs of an earlier run.
     pub fn prepare(&self) -> Result<(), OutputError> {
+        for (dir, ext) in [(&self.png_dir, "png"), (&self.csv_dir, "csv")] {
+            let Some(dir) = dir else { continue };
+            let old = earlier_frames(dir, ext);
+            if old.is_empty() {
+                continue;
+            }
+            if !self.overwrite {
+                return Err(OutputError::new(
+                    "refusing to overwrite",
+                    dir,
+                    std::io::Error::new(
+                        std::io::ErrorKind::AlreadyExists,
+                        format!(
+                            "it holds {} frame_*.{ext} files of an earlier run; add --force to replace them",
+                            old.len()
+                        ),
+                    ),
+                ));
+            }
+            for f in old {
+                std::fs::remove_file(&f).map_err(|e| OutputError::new("cannot remove old frame", &f, e))?;
+            }
+        }
+        if let Some(gif) = &self.gif
+            && gif.exists()
+            && !self.overwrite
+        {
+            return Err(OutputError::new(
+                "refusing to overwrite",
+                gif,
+                std::io::Error::new(std::io::ErrorKind::AlreadyExists, "it exists; add --force to replace it"),
+            ));
+        }
         let gif_dir = self.gif.as_ref().map(|g| match g.parent() {
             Some(p) if !p.as_os_str().is_empty() => p.to_owned(),
             _ => PathBuf::from("."),
@@ -212,6 +249,18 @@ fn writer_loop(
         stats.busy_s += start.elapsed().as_secs_f64();
     }
     Ok(stats)
+}
+
+/// The `frame_*.EXT` files in `dir` (none if it does not exist).
+fn earlier_frames(dir: &Path, ext: &str) -> Vec<PathBuf> {
+    let Ok(entries) = std::fs::read_dir(dir) else { return Vec::new() };
+    entries
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            let name = p.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+            name.starts_with("frame_") && name.ends_with(&format!(".{ext}"))
+        })
+        .collect()
 }
 
 /// `frame_00042.png`: five digits, more when needed.

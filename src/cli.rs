@@ -14,7 +14,6 @@ use std::io::Write as _;
 use crate::output::{AtomicFile, OutputPlan};
 use crate::pipeline::{self, Progress, RunError};
 use crate::scene::{self, BUILTIN, DEFAULT_SCENE, Scene};
-use crate::sim::World;
 
 /// Exit code of a run stopped because the simulation went unstable (frames before it are kept).
 pub const EXIT_UNSTABLE: u8 = 3;
@@ -219,7 +218,7 @@ fn render(args: RenderArgs, quiet: bool) -> Result<()> {
     let summary = match &result {
         Ok(s) => *s,
         Err(RunError::Unstable { summary, .. } | RunError::Interrupted { summary, .. }) => **summary,
-        Err(RunError::Output(_)) => Default::default(),
+        Err(RunError::Output(_) | RunError::TooLarge { .. }) => Default::default(),
     };
     if !quiet {
         let mut wrote = Vec::new();
@@ -253,7 +252,9 @@ fn render(args: RenderArgs, quiet: bool) -> Result<()> {
     match result {
         Ok(_) => Ok(()),
         // The instability report is the message: step, time, particle, quantity, suggested dt.
-        Err(e @ (RunError::Unstable { .. } | RunError::Interrupted { .. })) => Err(e.into()),
+        Err(e @ (RunError::Unstable { .. } | RunError::Interrupted { .. } | RunError::TooLarge { .. })) => {
+            Err(e.into())
+        }
         Err(e) => Err(anyhow::Error::new(e).context(format!("rendering scene {}", scene.origin))),
     }
 }
@@ -301,10 +302,7 @@ fn check(arg: &str) -> Result<()> {
     let scene = load(arg)?;
     let n = scene.particle_count();
     let dim = scene.dimensions;
-    let per_particle =
-        if dim == 2 { World::<glam::Vec2>::bytes_per_particle() } else { World::<glam::Vec3>::bytes_per_particle() };
     let r = &scene.render;
-    let frame_bytes = u64::from(r.width) * u64::from(r.height) * 7;
     println!("{}  [{}]", scene.name, scene.origin);
     println!(
         "  {dim}D, {n} particles ({} fluid{}, {} block{}), h = {}",
@@ -326,9 +324,9 @@ fn check(arg: &str) -> Result<()> {
         r.colour
     );
     println!(
-        "  memory ≈ {:.1} MB of simulation state + {:.1} MB per frame in flight",
-        (n as f64 * per_particle as f64) / 1e6,
-        frame_bytes as f64 / 1e6
+        "  memory ≈ {:.1} MB at peak ({:.1} MB with frames drawn)",
+        pipeline::memory_estimate(&scene, false) as f64 / 1e6,
+        pipeline::memory_estimate(&scene, true) as f64 / 1e6
     );
     println!("  ok");
     Ok(())

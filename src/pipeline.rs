@@ -59,6 +59,14 @@ impl Summary {
 pub enum RunError {
     #[error(transparent)]
     Output(#[from] OutputError),
+    /// Refused before allocating: the run would not fit in the memory the system has free.
+    #[error(
+        "the scene needs about {:.2} GB ({particles} particles and the frame buffers) but only {:.2} GB is \
+         available; use fewer particles (a larger [[block]] spacing) or a smaller image",
+        *.needed as f64 / 1e9,
+        *.available as f64 / 1e9
+    )]
+    TooLarge { particles: u64, needed: u64, available: u64 },
     /// The simulation blew up; every frame before it was written and the GIF finalised.
     #[error("{error}")]
     Unstable { error: Unstable, summary: Box<Summary> },
@@ -67,8 +75,31 @@ pub enum RunError {
     Interrupted { time: f64, summary: Box<Summary> },
 }
 
+/// Bytes a run of `scene` will hold at its peak: the simulation state and, if frames are drawn,
+/// the frames in flight (one drawing, two queued, four spare, one encoding; RGB and indexed).
+pub fn memory_estimate(scene: &Scene, draws_frames: bool) -> u64 {
+    let per_particle =
+        if scene.dimensions == 2 { World::<Vec2>::bytes_per_particle() } else { World::<Vec3>::bytes_per_particle() }
+            as u64;
+    let frame = u64::from(scene.render.width) * u64::from(scene.render.height) * 4;
+    scene.particle_count().saturating_mul(per_particle) + if draws_frames { 8 * frame } else { 0 }
+}
+
+/// Free memory the system reports (Linux `MemAvailable`), if it says.
+fn available_memory() -> Option<u64> {
+    let info = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = info.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    Some(line.split_whitespace().nth(1)?.parse::<u64>().ok()? * 1024)
+}
+
 /// Runs `scene` to the outputs in `plan`.
 pub fn run(scene: &Scene, plan: &OutputPlan, progress: &dyn Progress) -> Result<Summary, RunError> {
+    let needed = memory_estimate(scene, plan.wants_images());
+    if let Some(available) = available_memory()
+        && needed > available / 10 * 9
+    {
+        return Err(RunError::TooLarge { particles: scene.particle_count(), needed, available });
+    }
     plan.prepare()?;
     match scene.dimensions {
         2 => run_in::<Vec2>(scene, plan, progress),

@@ -14,6 +14,8 @@ use super::{
 };
 
 pub const MAX_STEPS: u64 = 1_000_000_000;
+/// More neighbours per particle than this is refused (h ≈ 25 spacings in 2D, 7.8 in 3D).
+const MAX_NEIGHBOURS: f32 = 2000.0;
 pub const IMAGE_SIDE: (u32, u32) = (16, 8192);
 /// Bytes of simulation state per particle, for the memory estimate in errors.
 const BYTES_PER_PARTICLE_ESTIMATE: u64 = 150;
@@ -348,6 +350,27 @@ impl Checker {
                 None => [0.0; 3],
             };
             let block = Block { fluid, min, max, fill, placement: b.placement.unwrap_or(Placement::Lattice), velocity };
+            // A kernel radius of hundreds of spacings would give each particle tens of thousands
+            // of neighbours: valid arithmetic, but a run that never ends. Refuse it with the why.
+            if shaped
+                && (0..dim).all(|a| min[a] < max[a])
+                && let Some(f) = fluids.get(fluid)
+            {
+                let dx = block.mean_spacing(dim);
+                let ratio = f.h / dx;
+                let neighbours = if dim == 2 { std::f32::consts::PI * ratio * ratio } else { 4.19 * ratio.powi(3) };
+                if neighbours > MAX_NEIGHBOURS {
+                    let key = if b.count.is_some() { "count" } else { "spacing" };
+                    self.err(
+                        p(key),
+                        format!(
+                            "with h = {} the particles (spacing {dx:.3e}) would have about {neighbours:.0} neighbours each \
+                             (h is {ratio:.0} spacings); SPH wants h of 2 to 4 spacings, 10 to 250 neighbours",
+                            f.h
+                        ),
+                    );
+                }
+            }
             let n = if shaped && min.iter().zip(&max).all(|(a, b)| a <= b) { estimate_count(&block, dim) } else { 1 };
             total = total.saturating_add(n);
             if total > MAX_PARTICLES {

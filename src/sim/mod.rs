@@ -76,12 +76,20 @@ pub struct Guard {
     pub speed_radii_per_step: f32,
     /// A density above this many times max(ρ0, the largest initial density).
     pub density_factor: f32,
+    /// Kinetic energy above this many times the energy the scene has to give (checked every
+    /// `ENERGY_CHECK_EVERY` steps).
+    pub energy_factor: f64,
 }
+
+/// Steps between the guard's energy checks (a pass over the velocities).
+const ENERGY_CHECK_EVERY: u64 = 16;
+/// Particles per partial sum of the energy: fixed, so the sum is the same for any thread count.
+const ENERGY_BLOCK: usize = 4096;
 
 impl Default for Guard {
     fn default() -> Self {
         // Catastrophe detectors: a sound run of any scene stays orders of magnitude below.
-        Guard { speed_radii_per_step: 10.0, density_factor: 1000.0 }
+        Guard { speed_radii_per_step: 10.0, density_factor: 1000.0, energy_factor: 10.0 }
     }
 }
 
@@ -141,8 +149,12 @@ pub struct World<V: Vector> {
     /// The step taken last (leap-frog needs it for the reported velocity and the next kick).
     last_dt: f32,
     guard: Guard,
-    /// Set at the first density pass: the guard's density limit.
+    /// Set at the first density pass: the guard's density limit, and the energy the scene has to
+    /// give at t = 0 (kinetic + potential over the box diagonal + internal).
     density_limit: Option<f32>,
+    energy_available: f64,
+    /// |g|·(box diagonal)·(total mass): the potential energy one turn of rotating gravity adds.
+    energy_per_turn: f64,
     /// Largest speed (after the last step) and acceleration (at the current state).
     max_speed: f32,
     max_accel: f32,
@@ -271,6 +283,8 @@ impl<V: Vector> World<V> {
             last_dt: scene.time.dt,
             guard: Guard::default(),
             density_limit: None,
+            energy_available: 0.0,
+            energy_per_turn: 0.0,
             max_speed: init.velocities.iter().map(|v| v.iter().map(|c| c * c).sum::<f32>()).fold(0.0, f32::max).sqrt(),
             max_accel: 0.0,
             sound_speed: scene.fluids.iter().map(|f| f.stiffness.sqrt()).fold(0.0, f32::max),
@@ -349,6 +363,11 @@ impl<V: Vector> World<V> {
         if self.density_limit.is_none() {
             let rest = self.solver.max_rest_density();
             self.density_limit = Some(self.guard.density_factor * rest.max(max_density));
+            let diagonal = f64::from((self.walls.max - self.walls.min).length());
+            let g = f64::from(glam::Vec3::from_array(self.gravity).length());
+            let total_mass: f64 = self.mass[..n].iter().map(|&m| f64::from(m)).sum();
+            self.energy_per_turn = total_mass * g * diagonal;
+            self.energy_available = self.kinetic_energy() + self.energy_per_turn + self.internal_energy();
         }
         let t2 = Instant::now();
         let gravity = self.gravity_at(self.time());
@@ -379,6 +398,64 @@ impl<V: Vector> World<V> {
         }
         self.max_accel = max_accel2.sqrt();
         Ok(())
+    }
+
+    /// Σ ½ m v² (v as stored), in fixed blocks summed in order: deterministic.
+    pub fn kinetic_energy(&self) -> f64 {
+        let v = refs(&self.v);
+        let mass = &self.mass[..self.n];
+        let partial: Vec<f64> = mass
+            .par_chunks(ENERGY_BLOCK)
+            .enumerate()
+            .map(|(c, m)| {
+                let mut e = 0.0f64;
+                for (o, &mi) in m.iter().enumerate() {
+                    let speed2: f32 = (0..V::DIM).map(|d| v[d][c * ENERGY_BLOCK + o].powi(2)).sum();
+                    e += 0.5 * f64::from(mi) * f64::from(speed2);
+                }
+                e
+            })
+            .collect();
+        partial.iter().sum()
+    }
+
+    /// Σ m k [ln(ρ/ρ0) + ρ0/ρ − 1]: the energy p = k(ρ − ρ0) stores per unit mass, summed.
+    fn internal_energy(&self) -> f64 {
+        (0..self.n)
+            .map(|i| {
+                let (k, rho0) = self.solver.stiffness_and_rest_density(self.fluid[i]);
+                let (rho, rho0) = (f64::from(self.density[i]), f64::from(rho0));
+                let e = if rho > 0.0 { f64::from(k) * ((rho / rho0).ln() + rho0 / rho - 1.0) } else { 0.0 };
+                f64::from(self.mass[i]) * e.max(0.0)
+            })
+            .sum()
+    }
+
+    /// The guard's energy check: fails when the kinetic energy exceeds `energy_factor` times what
+    /// the scene had to give (more each turn of rotating gravity).
+    fn check_energy(&self) -> Result<(), Unstable> {
+        let turns = f64::from(self.gravity_rotation.abs()) * self.time() / std::f64::consts::TAU;
+        let available = self.energy_available + self.energy_per_turn * turns;
+        let kinetic = self.kinetic_energy();
+        if kinetic.is_finite() && kinetic <= self.guard.energy_factor * available.max(f64::MIN_POSITIVE) {
+            return Ok(());
+        }
+        // Name the fastest particle.
+        let v = refs(&self.v);
+        let slot = (0..self.n)
+            .max_by(|&a, &b| {
+                let s = |i: usize| (0..V::DIM).map(|d| v[d][i].powi(2)).sum::<f32>();
+                s(a).total_cmp(&s(b))
+            })
+            .unwrap_or(0);
+        Err(self.unstable(
+            slot,
+            "kinetic energy",
+            format!(
+                "the highest speed, and the kinetic energy {kinetic:.3e} J has grown past {} times the {available:.3e} J the scene had to give",
+                self.guard.energy_factor
+            ),
+        ))
     }
 
     fn unstable(&self, slot: usize, quantity: &'static str, what: String) -> Unstable {
@@ -427,6 +504,9 @@ impl<V: Vector> World<V> {
         match report.blowup {
             None => {
                 self.max_speed = report.max_speed2.sqrt();
+                if self.step.is_multiple_of(ENERGY_CHECK_EVERY) {
+                    self.check_energy()?;
+                }
                 Ok(())
             }
             Some(b) => {

@@ -65,6 +65,12 @@ impl Muller2003 {
         }
     }
 
+    /// Stiffness k and rest density ρ0 of fluid `f`.
+    pub fn stiffness_and_rest_density(&self, f: u16) -> (f32, f32) {
+        let c = &self.fluids[f as usize];
+        (c.stiffness, c.rest_density)
+    }
+
     /// The largest rest density of the fluids.
     pub fn max_rest_density(&self) -> f32 {
         self.fluids.iter().map(|f| f.rest_density).fold(0.0, f32::max)

@@ -116,7 +116,7 @@ fn run<V: Vector>(scene: &Scene) -> Result<(), String> {
     let turns = f64::from(scene.world.gravity_rotation.abs()) * world.time() / std::f64::consts::TAU;
     let kinetic = world.kinetic_energy();
     let bound = 20.0 * (available.0 + available.1 * turns);
-    if !(kinetic <= bound.max(1e-30)) {
+    if kinetic.is_nan() || kinetic > bound.max(1e-30) {
         return Err(format!("kinetic energy {kinetic:e} J beyond {bound:e} J and the guard did not stop the run"));
     }
     Ok(())

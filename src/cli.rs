@@ -64,6 +64,13 @@ struct BenchArgs {
     /// scenes with GIF output (render and encode shares).
     #[arg(long)]
     speed: bool,
+    /// Stability: the largest stable dt of each solver and integrator across stiffness and
+    /// viscosity, on a dam break and a tank at rest; writes stability.md, .csv and .png.
+    #[arg(long)]
+    stability: bool,
+    /// Folder for the stability results [default: docs/stability].
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
     /// Short runs that check the benchmark works (for CI); not a measurement.
     #[arg(long)]
     quick: bool,
@@ -286,14 +293,23 @@ fn summary_json(s: &pipeline::Summary) -> serde_json::Value {
 }
 
 fn bench(args: BenchArgs) -> Result<()> {
-    if !args.speed {
-        bail!("choose a benchmark: --speed");
+    if !args.speed && !args.stability {
+        bail!("choose a benchmark: --speed and/or --stability");
     }
-    let reps = if args.quick { 1 } else { usize::from(args.reps) };
-    let report = crate::bench::speed(&crate::bench::SpeedOptions { reps, quick: args.quick })?;
-    print!("{report}");
-    if let Some(path) = &args.report {
-        crate::bench::write_report(path, &report)?;
+    if args.speed {
+        let reps = if args.quick { 1 } else { usize::from(args.reps) };
+        let report = crate::bench::speed(&crate::bench::SpeedOptions { reps, quick: args.quick })?;
+        print!("{report}");
+        if let Some(path) = &args.report {
+            crate::bench::write_report(path, &report)?;
+        }
+    }
+    if args.stability {
+        let out_dir = args.out.clone().unwrap_or_else(crate::bench::stability_default_dir);
+        let report =
+            crate::bench::stability(&crate::bench::StabilityOptions { quick: args.quick, out_dir: out_dir.clone() })?;
+        print!("{report}");
+        eprintln!("wrote {}/stability.md, stability.csv and stability.png", out_dir.display());
     }
     Ok(())
 }

@@ -7,7 +7,7 @@
 //! - [`render`]: camera, colour maps and the disc splatter;
 //! - [`output`]: PNG, GIF and CSV writers on their own thread;
 //! - [`pipeline`]: one render job end to end; [`cli`]: the command line over it;
-//!   [`bench`]: benchmarks that time whole runs from outside.
+//!   [`bench`]: benchmarks (speed, stability) and [`plot`], the charts they draw.
 //!
 //! ```no_run
 //! use liquidlight::{output::OutputPlan, pipeline, scene::Scene};
@@ -22,6 +22,7 @@ pub mod bench;
 pub mod cli;
 pub mod output;
 pub mod pipeline;
+pub mod plot;
 pub mod render;
 pub mod scene;
 pub mod sim;

@@ -400,6 +400,20 @@ impl<V: Vector> World<V> {
         Ok(())
     }
 
+    /// The energy the scene had to give at t = 0 (initial kinetic, potential over the box
+    /// diagonal, internal energy of the equation of state), plus what rotating gravity has added
+    /// by now; the guard's energy limit is a multiple of it.
+    pub fn energy_budget(&self) -> f64 {
+        let turns = f64::from(self.gravity_rotation.abs()) * self.time() / std::f64::consts::TAU;
+        self.energy_available + self.energy_per_turn * turns
+    }
+
+    /// The largest density at the current state.
+    pub fn max_density(&mut self) -> f32 {
+        let _ = self.update_forces();
+        self.density.iter().copied().fold(0.0, f32::max)
+    }
+
     /// Σ ½ m v² (v as stored), in fixed blocks summed in order: deterministic.
     pub fn kinetic_energy(&self) -> f64 {
         let v = refs(&self.v);
@@ -434,8 +448,7 @@ impl<V: Vector> World<V> {
     /// The guard's energy check: fails when the kinetic energy exceeds `energy_factor` times what
     /// the scene had to give (more each turn of rotating gravity).
     fn check_energy(&self) -> Result<(), Unstable> {
-        let turns = f64::from(self.gravity_rotation.abs()) * self.time() / std::f64::consts::TAU;
-        let available = self.energy_available + self.energy_per_turn * turns;
+        let available = self.energy_budget();
         let kinetic = self.kinetic_energy();
         if kinetic.is_finite() && kinetic <= self.guard.energy_factor * available.max(f64::MIN_POSITIVE) {
             return Ok(());

@@ -1,6 +1,6 @@
-//! `liquidlight bench`: benchmarks run as child processes of this binary and timed from outside,
-//! so each figure is what a user would see running the command, startup included, and each run
-//! has its own peak memory.
+//! `liquidlight bench --speed`: benchmarks run as child processes of this binary and timed from
+//! outside, so each figure is what a user would see running the command, startup included, and
+//! each run has its own peak memory.
 
 use std::path::Path;
 use std::process::Command;
@@ -192,20 +192,4 @@ fn row(scene: &str, threads: u16, r: &Run, _reps: usize) -> String {
         rss / 1e6,
         rss / n,
     )
-}
-
-/// Peak resident memory of this process (Linux `VmHWM`), if known.
-pub fn peak_rss_bytes() -> Option<u64> {
-    let status = std::fs::read_to_string("/proc/self/status").ok()?;
-    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
-    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kb * 1024)
-}
-
-/// Where `bench` writes its report when asked to.
-pub fn write_report(path: &Path, text: &str) -> Result<()> {
-    let mut f = crate::output::AtomicFile::create(path)?;
-    std::io::Write::write_all(&mut f, text.as_bytes()).with_context(|| format!("writing {}", path.display()))?;
-    f.commit()?;
-    Ok(())
 }

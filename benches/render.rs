@@ -30,7 +30,49 @@ fn splat(c: &mut Criterion, name: &str, scene: &Scene) {
     });
 }
 
+/// The 100k-particle block of `scenes/bench/block_2d_100k.toml` (the `step/2d_100k` bench's
+/// setup) drawn as a liquid surface into 1024², particles off, with or without an outline.
+fn surface_block(outline: bool) -> Scene {
+    let outline = if outline { "{ width = 1.0, colour = \"white\" }" } else { "\"none\"" };
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/bench/block_2d_100k.toml"))
+        .expect("bench scene")
+        .replace(
+            "frames = false",
+            &format!(
+                "width = 1024\nheight = 1024\ncolour = \"density\"\ndensity_range = [900, 1100]\n\
+                 surface = \"marching_squares\"\nparticles = false\nsurface_outline = {outline}"
+            ),
+        );
+    Scene::parse(&text, "bench").expect("valid scene")
+}
+
+/// Issue 6's budget: a surface frame costs no more than one step of the same particles.
+/// Measured side by side in one run, so the ratio holds on a noisy machine.
+fn surface_against_step(c: &mut Criterion) {
+    let scene = surface_block(false);
+    let mut world = World::<Vec2>::new(&scene);
+    for _ in 0..3 {
+        world.step().expect("stable");
+    }
+    let mut group = c.benchmark_group("surface");
+    group.bench_function("step_100k", |b| b.iter(|| world.step().expect("stable")));
+    for (name, outline) in [("fill_100k_1024", false), ("fill_outline_100k_1024", true)] {
+        let scene = surface_block(outline);
+        let mut renderer = Renderer::new(&scene);
+        let view = world.view();
+        let mut buffer = Some(renderer.render(&view, 0.0, None).rgb);
+        group.bench_function(name, |b| {
+            b.iter(|| {
+                let image = renderer.render(&view, 0.0, buffer.take());
+                buffer = Some(image.rgb);
+            })
+        });
+    }
+    group.finish();
+}
+
 fn renders(c: &mut Criterion) {
+    surface_against_step(c);
     splat(c, "render/100k_1024", &cloud(100_000, 1024));
     splat(c, "render/dam_break_3000_512", &Scene::load_path_or_builtin("dam_break_2d").expect("builtin"));
 }

@@ -59,13 +59,23 @@ fn falling_block_3d_is_bit_identical_across_thread_counts() {
     assert_same_bits("falling_block_3d", "0.2", 7);
 }
 
-/// Runs `scene` with the lane loops capped at `simd` and returns its CSV dumps.
-fn dumps_with_simd(scene: &str, duration: &str, simd: &str) -> Vec<(String, Vec<u8>)> {
+#[test]
+fn surfaces_and_spheres_are_bit_identical_across_thread_counts() {
+    // The colour field is sampled in parallel bands of node rows, the fill in parallel rows.
+    assert_same_bits("dam_break_2d_surface", "1.2", 37);
+    assert_same_bits("falling_block_3d_spheres", "0.2", 7);
+}
+
+/// Runs `scene` with the lane loops capped at `simd` and returns its CSV dumps, or its
+/// frames if `frames`.
+fn outputs_with_simd(scene: &str, duration: &str, simd: &str, frames: bool) -> Vec<(String, Vec<u8>)> {
     let out = Path::new(env!("CARGO_TARGET_TMPDIR")).join("simd").join(format!("{scene}-{simd}"));
     let _ = std::fs::remove_dir_all(&out);
+    let output: &[&str] = if frames { &["--out"] } else { &["--no-png", "--dump-csv"] };
     let status = Command::new(env!("CARGO_BIN_EXE_liquidlight"))
         .env("LIQUIDLIGHT_SIMD", simd)
-        .args(["render", scene, "--quiet", "--no-png", "--duration", duration, "--dump-csv"])
+        .args(["render", scene, "--quiet", "--duration", duration])
+        .args(output)
         .arg(&out)
         .status()
         .expect("run liquidlight");
@@ -78,10 +88,13 @@ fn every_simd_backend_gives_the_same_bits() {
     // Each backend this machine lacks falls back to the next one down, so on any machine the
     // comparison is at least portable against itself and, where the CPU has them, AVX2 and
     // AVX-512 against portable.
-    for (scene, duration) in [("dam_break_2d", "0.3"), ("falling_block_3d", "0.05")] {
-        let portable = dumps_with_simd(scene, duration, "portable");
+    // The surface's colour field is sampled with the lane kernels too: its frames are compared.
+    let runs =
+        [("dam_break_2d", "0.3", false), ("falling_block_3d", "0.05", false), ("dam_break_2d_surface", "1.2", true)];
+    for (scene, duration, frames) in runs {
+        let portable = outputs_with_simd(scene, duration, "portable", frames);
         for simd in ["avx2", "avx512"] {
-            let other = dumps_with_simd(scene, duration, simd);
+            let other = outputs_with_simd(scene, duration, simd, frames);
             assert_eq!(portable.len(), other.len());
             for ((name, a), (_, b)) in portable.iter().zip(&other) {
                 assert!(a == b, "{scene}: {name} differs between portable and {simd}");

@@ -100,6 +100,16 @@ fn golden_fluids_2d() {
 }
 
 #[test]
+fn golden_surface_2d() {
+    golden("surface_2d");
+}
+
+#[test]
+fn golden_spheres_3d() {
+    golden("spheres_3d");
+}
+
+#[test]
 fn every_golden_scene_has_a_test() {
     let names: Vec<String> = std::fs::read_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join("golden"))
         .unwrap()

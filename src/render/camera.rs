@@ -105,6 +105,20 @@ impl Camera {
         }
     }
 
+    /// Pixels per world unit at the centre of the view.
+    pub fn scale_at_centre(&self) -> f32 {
+        if self.perspective { self.scale / self.distance } else { self.scale }
+    }
+
+    /// The world point (in the plane z = 0) under screen point (x, y): the inverse of `project`
+    /// for a 2D camera.
+    #[inline]
+    pub fn unproject_2d(&self, x: f32, y: f32) -> [f32; 2] {
+        let (sx, sy) = ((x - self.half_w) / self.scale, (self.half_h - y) / self.scale);
+        let w = self.centre + self.right * sx + self.up * sy;
+        [w.x, w.y]
+    }
+
     /// Depths of the nearest and farthest points of the box's bounding sphere: a fixed range
     /// for depth shading, so colours do not flicker as the fluid moves.
     pub fn depth_range(&self) -> (f32, f32) {

@@ -75,6 +75,45 @@ impl ColourMap {
         matches!(self, ColourMap::Velocity { .. })
     }
 
+    /// What a surface interpolates for the particle in slot `i`: the density, the speed, or the
+    /// colour's channels (0 to 255).
+    #[inline]
+    pub fn attributes<V: Vector>(&self, view: &ParticleView<'_, V>, i: usize) -> [f32; 3] {
+        match self {
+            ColourMap::Density { .. } => [view.densities[i], 0.0, 0.0],
+            ColourMap::Velocity { .. } => [view.velocity(i).length(), 0.0, 0.0],
+            _ => self.colour(view, i).map(f32::from),
+        }
+    }
+
+    /// How many of [`Self::attributes`] a surface needs: none for one colour, one for density or
+    /// speed, three for per-fluid or random colours.
+    pub fn attribute_count(&self) -> usize {
+        match self {
+            ColourMap::Fixed(_) => 0,
+            ColourMap::Density { .. } | ColourMap::Velocity { .. } => 1,
+            ColourMap::PerFluid(_) | ColourMap::PerParticle(_) => 3,
+        }
+    }
+
+    /// The colour of interpolated attributes (see [`Self::attributes`]).
+    #[inline]
+    pub fn colour_of_attributes(&self, a: [f32; 3]) -> Rgb {
+        match self {
+            ColourMap::Density { lo, inv_range, table } => {
+                let t = ((a[0] - lo) * inv_range).clamp(0.0, 1.0);
+                // Through i32: one conversion instruction, where a float to usize is several.
+                table[(t * HUE_STEPS as f32 + 0.5) as i32 as usize]
+            }
+            ColourMap::Velocity { inv_vmax } => {
+                let c = unit_to_u8((a[0] * inv_vmax).clamp(0.0, 1.0));
+                [c, c, 255]
+            }
+            ColourMap::Fixed(c) => *c,
+            _ => a.map(|c| (c.clamp(0.0, 255.0) + 0.5) as u8),
+        }
+    }
+
     /// Colour of the particle in slot `i` of the view.
     #[inline]
     pub fn colour<V: Vector>(&self, view: &ParticleView<'_, V>, i: usize) -> Rgb {
@@ -82,7 +121,7 @@ impl ColourMap {
             ColourMap::Density { lo, inv_range, table } => {
                 let t = ((view.densities[i] - lo) * inv_range).clamp(0.0, 1.0);
                 // NaN clamps to NaN and casts to 0: a blown-up particle is drawn, not a panic.
-                table[(t * HUE_STEPS as f32 + 0.5) as usize]
+                table[(t * HUE_STEPS as f32 + 0.5) as i32 as usize]
             }
             ColourMap::Velocity { inv_vmax } => {
                 let s = (view.velocity(i).length() * inv_vmax).clamp(0.0, 1.0);

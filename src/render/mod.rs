@@ -5,15 +5,17 @@
 pub mod camera;
 pub mod colour;
 pub mod splat;
+pub mod surface;
 
 use tiny_skia::{Paint, PathBuilder, Pixmap, Stroke, Transform};
 
 use camera::Camera;
 use colour::ColourMap;
-use splat::{Disc, Splatter};
+use splat::{Disc, Splatter, Style};
+use surface::SurfaceDrawer;
 
 use crate::output::gif::FrameColours;
-use crate::scene::{Rgb, Scene};
+use crate::scene::{Rgb, Scene, Shading, Surface};
 use crate::sim::{ParticleView, Vector};
 
 /// An RGB8 image, row-major, top row first.
@@ -63,6 +65,9 @@ pub struct Renderer {
     box_max: [f32; 3],
     barriers: Vec<(f32, Option<f64>)>,
     splatter: Splatter,
+    style: Style,
+    surface: Option<SurfaceDrawer>,
+    draw_particles: bool,
     overlay: Overlay,
     discs: Vec<Disc>,
     order: Vec<(f32, u32, u32)>,
@@ -71,8 +76,9 @@ pub struct Renderer {
 impl Renderer {
     pub fn new(scene: &Scene) -> Self {
         let r = &scene.render;
+        let camera = Camera::new(scene);
         Self {
-            camera: Camera::new(scene),
+            camera: camera.clone(),
             colours: ColourMap::new(scene),
             width: r.width,
             height: r.height,
@@ -86,6 +92,19 @@ impl Renderer {
             box_max: scene.world.box_max,
             barriers: scene.barriers.iter().map(|b| (b.x, b.release_at)).collect(),
             splatter: Splatter::default(),
+            style: match r.shading {
+                // Light from the upper left, toward the scene.
+                Shading::Sphere => Style::Sphere { light: [-0.45, 0.55, 0.70] },
+                Shading::Flat => Style::Flat,
+            },
+            surface: (r.surface == Surface::MarchingSquares).then(|| {
+                // h/4 draws round contours at the usual 2 to 4 spacings per h; finer than
+                // 2 pixels only costs time (the crossings and the fill are interpolated).
+                let pixel = 1.0 / camera.scale_at_centre();
+                let cell = r.surface_cell.unwrap_or((0.25 * scene.fluids[0].h).max(2.0 * pixel));
+                SurfaceDrawer::new(r.surface_level, cell, r.surface_outline)
+            }),
+            draw_particles: r.particles,
             overlay: Overlay::default(),
             discs: Vec::new(),
             order: Vec::new(),
@@ -108,6 +127,7 @@ impl Renderer {
                 .flat_map(|c| shades.iter().map(move |k| c.map(|v| (f32::from(v) * k).round() as u8)))
                 .collect();
             drawn.extend(self.outline);
+            drawn.extend(self.surface.as_ref().and_then(SurfaceDrawer::outline_colour));
             drawn
         });
         FrameColours { background: self.background, drawn }
@@ -138,6 +158,13 @@ impl Renderer {
             }
         }
 
+        if let Some(surface) = self.surface.as_mut() {
+            surface.draw(view, &camera, &self.colours, &mut rgb, w, h);
+        }
+        if !self.draw_particles {
+            return Image { width: self.width, height: self.height, rgb };
+        }
+
         // Paint order: id order in 2D (independent of the grid's internal order); far to near
         // in 3D, ties broken by id, a total order so any sort gives the same sequence.
         self.order.clear();
@@ -165,9 +192,16 @@ impl Renderer {
                 let k = 1.0 - ((depth - d0) * shade_per_depth).clamp(0.0, 1.0);
                 rgb = rgb.map(|c| (f32::from(c) * k + 0.5) as u8);
             }
-            self.discs.push(Disc { x: p.x, y: p.y, radius: self.radius * p.scale, rgb });
+            self.discs.push(Disc {
+                x: p.x,
+                y: p.y,
+                radius: self.radius * p.scale,
+                rgb,
+                depth,
+                world_radius: self.radius,
+            });
         }
-        self.splatter.paint(&mut rgb, w, h, &self.discs);
+        self.splatter.paint(&mut rgb, w, h, &self.discs, self.style);
         Image { width: self.width, height: self.height, rgb }
     }
 

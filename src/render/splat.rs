@@ -9,26 +9,41 @@ use crate::scene::Rgb;
 /// Rows per parallel band.
 const BAND: usize = 16;
 
-/// One disc: centre in pixels (y down), radius in pixels, colour.
+/// One disc: centre in pixels (y down), radius in pixels, colour; for spheres also the depth
+/// of the centre and the radius, both in world units.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Disc {
     pub x: f32,
     pub y: f32,
     pub radius: f32,
     pub rgb: Rgb,
+    pub depth: f32,
+    pub world_radius: f32,
 }
 
-/// Reusable binning buffers.
+/// How discs are painted.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Style {
+    Flat,
+    /// Lit spheres (light direction in view space: x right, y up, z toward the viewer), tested
+    /// against a depth buffer at their surface.
+    Sphere {
+        light: [f32; 3],
+    },
+}
+
+/// Reusable binning buffers and the depth buffer.
 #[derive(Debug, Default)]
 pub struct Splatter {
     band_start: Vec<u32>,
     items: Vec<u32>,
     cursor: Vec<u32>,
+    depth: Vec<f32>,
 }
 
 impl Splatter {
     /// Paints `discs` in order over `rgb` (`width × height`, 3 bytes a pixel).
-    pub fn paint(&mut self, rgb: &mut [u8], width: usize, height: usize, discs: &[Disc]) {
+    pub fn paint(&mut self, rgb: &mut [u8], width: usize, height: usize, discs: &[Disc], style: Style) {
         let bands = height.div_ceil(BAND);
         let span = |d: &Disc| -> Option<(usize, usize)> {
             let r = d.radius.max(0.5) + 0.5;
@@ -66,13 +81,28 @@ impl Splatter {
             }
         }
         let (band_start, items) = (&self.band_start, &self.items);
-        rgb.par_chunks_mut(BAND * width * 3).enumerate().for_each(|(b, rows)| {
-            let row0 = b * BAND;
-            let nrows = rows.len() / (width * 3);
-            for &i in &items[band_start[b] as usize..band_start[b + 1] as usize] {
-                paint_disc(rows, width, row0, nrows, &discs[i as usize]);
+        match style {
+            Style::Flat => rgb.par_chunks_mut(BAND * width * 3).enumerate().for_each(|(b, rows)| {
+                let row0 = b * BAND;
+                let nrows = rows.len() / (width * 3);
+                for &i in &items[band_start[b] as usize..band_start[b + 1] as usize] {
+                    paint_disc(rows, width, row0, nrows, &discs[i as usize]);
+                }
+            }),
+            Style::Sphere { light } => {
+                self.depth.clear();
+                self.depth.resize(width * height, f32::INFINITY);
+                rgb.par_chunks_mut(BAND * width * 3).zip(self.depth.par_chunks_mut(BAND * width)).enumerate().for_each(
+                    |(b, (rows, depth))| {
+                        let row0 = b * BAND;
+                        let nrows = rows.len() / (width * 3);
+                        for &i in &items[band_start[b] as usize..band_start[b + 1] as usize] {
+                            paint_sphere(rows, depth, width, row0, nrows, &discs[i as usize], light);
+                        }
+                    },
+                )
             }
-        });
+        }
     }
 }
 
@@ -128,6 +158,67 @@ fn paint_disc(rows: &mut [u8], width: usize, row0: usize, nrows: usize, disc: &D
     }
 }
 
+/// A lit sphere impostor: the disc's pixels get the normal of the sphere under them, diffuse and
+/// Blinn–Phong specular light, and a depth test at the sphere's surface. Edge pixels blend with
+/// their coverage and only write depth when more than half covered.
+#[inline]
+fn paint_sphere(
+    rows: &mut [u8],
+    depth: &mut [f32],
+    width: usize,
+    row0: usize,
+    nrows: usize,
+    disc: &Disc,
+    light: [f32; 3],
+) {
+    let r = disc.radius.max(0.5);
+    let reach = r + 0.5;
+    let y0 = floor_pos(disc.y - reach).max(row0);
+    let y1 = ceil_pos(disc.y + reach).min(row0 + nrows);
+    let half = {
+        // Halfway vector between the light and the viewer (0, 0, 1).
+        let h = [light[0], light[1], light[2] + 1.0];
+        let n = (h[0] * h[0] + h[1] * h[1] + h[2] * h[2]).sqrt();
+        [h[0] / n, h[1] / n, h[2] / n]
+    };
+    let base = disc.rgb.map(f32::from);
+    for py in y0..y1 {
+        let dy = py as f32 + 0.5 - disc.y;
+        let span = (reach * reach - dy * dy).max(0.0).sqrt();
+        let x0 = floor_pos(disc.x - span);
+        let x1 = ceil_pos(disc.x + span).min(width);
+        let row = &mut rows[(py - row0) * width * 3..(py - row0 + 1) * width * 3];
+        let drow = &mut depth[(py - row0) * width..(py - row0 + 1) * width];
+        for px in x0..x1 {
+            let dx = px as f32 + 0.5 - disc.x;
+            let d = (dx * dx + dy * dy).sqrt();
+            let cover = (reach - d).clamp(0.0, 1.0);
+            if cover <= 0.0 {
+                continue;
+            }
+            // The normal of the sphere under the pixel (view space, y up).
+            let (nx, ny) = ((dx / r).clamp(-1.0, 1.0), (-dy / r).clamp(-1.0, 1.0));
+            let nz = (1.0 - nx * nx - ny * ny).max(0.0).sqrt();
+            let z = disc.depth - nz * disc.world_radius;
+            if z >= drow[px] {
+                continue;
+            }
+            if cover > 0.5 {
+                drow[px] = z;
+            }
+            let diffuse = (nx * light[0] + ny * light[1] + nz * light[2]).max(0.0);
+            let spec = (nx * half[0] + ny * half[1] + nz * half[2]).max(0.0).powi(32) * 0.35 * 255.0;
+            let k = 0.25 + 0.75 * diffuse;
+            let p = &mut row[px * 3..px * 3 + 3];
+            for c in 0..3 {
+                let lit = (base[c] * k + spec).min(255.0);
+                let dst = f32::from(p[c]);
+                p[c] = (dst + (lit - dst) * cover + 0.5) as u8;
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -136,8 +227,8 @@ mod tests {
     fn disc_area_and_centre_colour() {
         let (w, h) = (64, 64);
         let mut img = vec![0u8; w * h * 3];
-        let disc = Disc { x: 32.0, y: 30.0, radius: 10.0, rgb: [255, 255, 255] };
-        Splatter::default().paint(&mut img, w, h, &[disc]);
+        let disc = Disc { x: 32.0, y: 30.0, radius: 10.0, rgb: [255, 255, 255], depth: 0.0, world_radius: 0.0 };
+        Splatter::default().paint(&mut img, w, h, &[disc], Style::Flat);
         let covered: f64 = img.chunks(3).map(|p| f64::from(p[0]) / 255.0).sum();
         let area = std::f64::consts::PI * 100.0;
         // The linear edge ramp integrates to the disc area up to a fraction of a pixel per
@@ -151,15 +242,31 @@ mod tests {
         let (w, h) = (40, 40);
         let mut img = vec![0u8; w * h * 3];
         let discs = [
-            Disc { x: 20.0, y: 16.0, radius: 6.0, rgb: [255, 0, 0] },
-            Disc { x: 20.0, y: 16.0, radius: 3.0, rgb: [0, 0, 255] },
-            Disc { x: -2.0, y: 39.0, radius: 4.0, rgb: [0, 255, 0] },
-            Disc { x: f32::NAN, y: 0.0, radius: 4.0, rgb: [0, 255, 0] },
+            Disc { x: 20.0, y: 16.0, radius: 6.0, rgb: [255, 0, 0], depth: 0.0, world_radius: 0.0 },
+            Disc { x: 20.0, y: 16.0, radius: 3.0, rgb: [0, 0, 255], depth: 0.0, world_radius: 0.0 },
+            Disc { x: -2.0, y: 39.0, radius: 4.0, rgb: [0, 255, 0], depth: 0.0, world_radius: 0.0 },
+            Disc { x: f32::NAN, y: 0.0, radius: 4.0, rgb: [0, 255, 0], depth: 0.0, world_radius: 0.0 },
         ];
-        Splatter::default().paint(&mut img, w, h, &discs);
+        Splatter::default().paint(&mut img, w, h, &discs, Style::Flat);
         let px = |x: usize, y: usize| &img[(y * w + x) * 3..(y * w + x) * 3 + 3];
         assert_eq!(px(20, 15), &[0, 0, 255], "later disc on top, across the band edge at row 16");
         assert_eq!(px(20, 12), &[255, 0, 0]);
         assert_eq!(px(0, 39), &[0, 255, 0], "clipped at the image corner");
+    }
+
+    #[test]
+    fn spheres_intersect_by_depth_and_are_lit_from_the_light() {
+        let (w, h) = (40, 40);
+        let mut img = vec![0u8; w * h * 3];
+        // A far red sphere painted after a near blue one: the depth test keeps blue in front
+        // where they overlap, and each is brighter on the lit (upper left) side.
+        let near = Disc { x: 16.0, y: 20.0, radius: 8.0, rgb: [0, 0, 255], depth: 1.0, world_radius: 0.1 };
+        let far = Disc { x: 24.0, y: 20.0, radius: 8.0, rgb: [255, 0, 0], depth: 2.0, world_radius: 0.1 };
+        let light = [-0.5, 0.5, 0.707];
+        Splatter::default().paint(&mut img, w, h, &[near, far], Style::Sphere { light });
+        let px = |x: usize, y: usize| &img[(y * w + x) * 3..(y * w + x) * 3 + 3];
+        assert!(px(20, 20)[2] > px(20, 20)[0], "the near sphere covers the overlap: {:?}", px(20, 20));
+        assert!(px(28, 20)[0] > 0, "the far sphere shows beyond the near one");
+        assert!(px(13, 16)[2] > px(19, 24)[2], "lit side brighter: {:?} vs {:?}", px(13, 16), px(19, 24));
     }
 }

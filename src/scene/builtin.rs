@@ -18,7 +18,9 @@ macro_rules! builtin_scenes {
 
 pub const BUILTIN: &[Builtin] = builtin_scenes![
     "dam_break_2d",
+    "dam_break_2d_surface",
     "falling_block_3d",
+    "falling_block_3d_spheres",
     "falling_block_3d_thesis",
     "rotating_tank_2d",
     "bench/block_2d_100k",

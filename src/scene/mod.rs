@@ -12,7 +12,8 @@ use std::fmt;
 use std::path::Path;
 
 pub use builtin::{BUILTIN, Builtin, DEFAULT_SCENE, builtin};
-pub use schema::{ColourMode, Integrator, Placement, Projection};
+pub use schema::{ColourMode, Integrator, Placement, Projection, Shading, Surface};
+pub use validate::MAX_SURFACE_NODES;
 
 /// sRGB colour, 8 bits per channel.
 pub type Rgb = [u8; 3];
@@ -116,6 +117,17 @@ pub struct RenderSettings {
     pub depth_shading: f32,
     /// False: take no frames at all (benchmarks): nothing is rendered, dumped or written.
     pub frames: bool,
+    /// 2D liquid surface; `None` runs none of its code.
+    pub surface: Surface,
+    /// Iso-value of the colour field.
+    pub surface_level: f32,
+    /// Field grid cell, world units; `None`: h/4, but no finer than 2 pixels.
+    pub surface_cell: Option<f32>,
+    /// Outline width (pixels) and colour.
+    pub surface_outline: Option<(f32, Rgb)>,
+    /// Draw the particles (on top of a surface).
+    pub particles: bool,
+    pub shading: Shading,
 }
 
 impl RenderSettings {
@@ -167,14 +179,14 @@ impl Block {
                     let offset = (l[a] - n[a] as f64 * dx) / 2.0;
                     first[a] = (f64::from(self.min[a]) + offset + dx / 2.0) as f32;
                 }
-                count = n[..dim].iter().product();
+                count = saturating_product(&n[..dim]);
             }
             Fill::Count(c) => {
                 let dx0 = (volume / c as f64).powf(1.0 / dim as f64);
                 for a in 0..dim {
                     n[a] = ((l[a] / dx0).round() as u64).max(1);
                 }
-                while n[..dim].iter().product::<u64>() < c {
+                while saturating_product(&n[..dim]) < c {
                     let a =
                         (0..dim).max_by(|&a, &b| (l[a] / n[a] as f64).total_cmp(&(l[b] / n[b] as f64))).unwrap_or(0);
                     n[a] += 1;
@@ -207,6 +219,12 @@ impl Block {
         let (_, volume) = self.extent(dim);
         (volume / self.particle_count(dim) as f64).powf(1.0 / dim as f64) as f32
     }
+}
+
+/// The product, or `u64::MAX` where it would overflow (a spacing of 1e-45 m is a valid float):
+/// validation then refuses the count, rather than the arithmetic panicking.
+fn saturating_product(n: &[u64]) -> u64 {
+    n.iter().fold(1u64, |p, &k| p.saturating_mul(k))
 }
 
 impl Scene {

@@ -150,6 +150,42 @@ pub const KEYS: &[KeyDoc] = &[
         "true",
         "false takes no frames at all: nothing is rendered or written (for benchmarks).",
     ),
+    k(
+        "render",
+        "surface",
+        "\"none\" | \"marching_squares\"",
+        "\"none\"",
+        "2D: draw the liquid as the filled contour of the SPH colour field Σ (m/ρ) W, coloured by `colour` from the interpolated field.",
+    ),
+    k(
+        "render",
+        "surface_level",
+        "0.01 to 10",
+        "0.5",
+        "Iso-value of the colour field (1 inside the liquid, 0 far outside).",
+    ),
+    k(
+        "render",
+        "surface_cell",
+        "m, > 0",
+        "h/4, ≥ 2 px",
+        "Cell of the grid the colour field is sampled on (by default h/4, fine enough for round contours, but no finer than 2 pixels: the fill interpolates between nodes, so finer only costs time).",
+    ),
+    k(
+        "render",
+        "surface_outline",
+        "\"none\" or { width, colour }",
+        "\"none\"",
+        "Outline of the surface: width in pixels (0.1 to 100) and colour.",
+    ),
+    k("render", "particles", "true | false", "true without a surface", "Draw the particles (on top of the surface)."),
+    k(
+        "render",
+        "shading",
+        "\"flat\" | \"sphere\"",
+        "\"flat\"",
+        "3D only: discs darkened with depth, or lit sphere impostors (diffuse and specular) with a depth buffer.",
+    ),
 ];
 
 /// The reference as a Markdown table, one section per table.
@@ -166,7 +202,9 @@ pub fn markdown() -> String {
             };
             out.push_str(&format!("\n#### {title}\n\n| key | type / unit | default | meaning |\n|---|---|---|---|\n"));
         }
-        out.push_str(&format!("| `{}` | {} | {} | {} |\n", key.key, key.kind, key.default, key.doc));
+        // A `|` inside a cell ("a" | "b") would end the cell: Markdown wants it escaped.
+        let cell = |text: &str| text.replace('|', "\\|");
+        out.push_str(&format!("| `{}` | {} | {} | {} |\n", key.key, cell(key.kind), cell(key.default), cell(key.doc)));
     }
     out
 }

@@ -104,6 +104,39 @@ pub struct RawRender {
     pub fov: Option<f64>,
     pub depth_shading: Option<f64>,
     pub frames: Option<bool>,
+    pub surface: Option<Surface>,
+    pub surface_level: Option<f64>,
+    pub surface_cell: Option<f64>,
+    pub surface_outline: Option<RawOutline>,
+    pub particles: Option<bool>,
+    pub shading: Option<Shading>,
+}
+
+/// `surface_outline = "none"` or `{ width = 1.5, colour = "#ffffff" }`.
+#[derive(Debug, Deserialize)]
+#[serde(untagged)]
+pub enum RawOutline {
+    None(String),
+    Line { width: f64, colour: String },
+}
+
+/// How a 2D liquid surface is drawn.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Surface {
+    None,
+    /// Contours of the SPH colour field by marching squares, filled.
+    MarchingSquares,
+}
+
+/// How 3D particles are drawn.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Shading {
+    /// Discs, darker with depth.
+    Flat,
+    /// Lit sphere impostors with a depth buffer.
+    Sphere,
 }
 
 /// How particles are laid out in a block.

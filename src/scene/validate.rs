@@ -7,7 +7,7 @@ use toml::Spanned;
 use toml::de::DeTable;
 
 use super::locate::{KeyPath, line_col, path_at, span_of};
-use super::schema::{Integrator, Placement, Projection, RawRender, RawScene};
+use super::schema::{Integrator, Placement, Projection, RawOutline, RawRender, RawScene, Shading, Surface};
 use super::{
     Barrier, Block, ColourMode, Diagnostic, Fill, Fluid, MAX_PARTICLES, RenderSettings, Rgb, Scene, SceneError,
     TimeSettings, WorldSettings,
@@ -15,6 +15,9 @@ use super::{
 
 pub const MAX_STEPS: u64 = 1_000_000_000;
 /// More neighbours per particle than this is refused (h ≈ 25 spacings in 2D, 7.8 in 3D).
+/// Most nodes the surface's field grid may have over the box (4096², 256 MiB of samples).
+pub const MAX_SURFACE_NODES: usize = 4096 * 4096;
+
 const MAX_NEIGHBOURS: f32 = 2000.0;
 pub const IMAGE_SIDE: (u32, u32) = (16, 8192);
 /// Bytes of simulation state per particle, for the memory estimate in errors.
@@ -446,12 +449,43 @@ impl Checker {
                 ("pitch", r.pitch.is_some()),
                 ("fov", r.fov.is_some()),
                 ("depth_shading", r.depth_shading.is_some()),
+                ("shading", r.shading.is_some()),
             ] {
                 if given {
                     self.err(p(key), "only applies to 3D scenes (dimensions = 3)");
                 }
             }
         }
+        let surface = r.surface.unwrap_or(Surface::None);
+        if dim == 3 && surface != Surface::None {
+            self.err(p("surface"), "marching squares draws 2D scenes; 3D scenes take shading = \"sphere\"");
+        }
+        if surface == Surface::None {
+            for (key, given) in [
+                ("surface_level", r.surface_level.is_some()),
+                ("surface_cell", r.surface_cell.is_some()),
+                ("surface_outline", r.surface_outline.is_some()),
+            ] {
+                if given {
+                    self.err(p(key), "only applies with surface = \"marching_squares\"");
+                }
+            }
+        }
+        let surface_outline = match &r.surface_outline {
+            None => None,
+            Some(RawOutline::None(s)) if s == "none" => None,
+            Some(RawOutline::None(s)) => {
+                self.err(
+                    p("surface_outline"),
+                    format!("`{s}`: give \"none\" or {{ width = 1.5, colour = \"white\" }}"),
+                );
+                None
+            }
+            Some(RawOutline::Line { width, colour }) => Some((
+                self.in_range(p("surface_outline"), *width, 0.1, 100.0),
+                self.colour(p("surface_outline"), colour),
+            )),
+        };
         let first_colour = fluids.first().map_or([48, 112, 255], |f| f.colour);
         let max_rho0 = fluids.iter().map(|f| f.rest_density).fold(0.0f32, f32::max);
         let density_range = match &r.density_range {
@@ -497,6 +531,29 @@ impl Checker {
             fov: r.fov.map_or(40.0, |v| self.in_range(p("fov"), v, 1.0, 170.0)),
             depth_shading: r.depth_shading.map_or(0.4, |v| self.in_range(p("depth_shading"), v, 0.0, 1.0)),
             frames: r.frames.unwrap_or(true),
+            surface,
+            surface_level: r.surface_level.map_or(0.5, |v| self.in_range(p("surface_level"), v, 0.01, 10.0)),
+            surface_cell: r.surface_cell.map(|v| {
+                let cell = self.positive(p("surface_cell"), v);
+                // The field grid can span the whole box: keep it to what a frame can use.
+                let extent: Vec<f64> =
+                    (0..dim).map(|a| f64::from(world.box_max[a] - world.box_min[a]).max(0.0)).collect();
+                let nodes: f64 = extent.iter().map(|e| e / f64::from(cell) + 1.0).product();
+                if nodes > MAX_SURFACE_NODES as f64 {
+                    let finest = (extent.iter().product::<f64>() / MAX_SURFACE_NODES as f64).sqrt();
+                    self.err(
+                        p("surface_cell"),
+                        format!(
+                            "{cell} m would sample the box on {nodes:.3e} nodes (at most {MAX_SURFACE_NODES}); \
+                             give at least {finest:.2e} m, or leave it out for h/4"
+                        ),
+                    );
+                }
+                cell
+            }),
+            surface_outline,
+            particles: r.particles.unwrap_or(surface == Surface::None),
+            shading: r.shading.unwrap_or(Shading::Flat),
         }
     }
 }

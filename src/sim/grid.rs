@@ -168,10 +168,43 @@ impl<V: Vector> Grid<V> {
     #[inline(always)]
     pub fn candidate_ranges(&self, slot: usize) -> CandidateRanges {
         let key = self.sorted_keys[slot] as usize;
+        let [nx, ny, _] = self.dims;
+        self.ranges_of_cell([key % nx, (key / nx) % ny, key / (nx * ny)])
+    }
+
+    /// The cell the point `p` falls in, clamped to the grid, or `None` if `p` is farther than
+    /// the search reach from every cell.
+    #[inline(always)]
+    pub fn cell_at(&self, p: V) -> Option<[usize; 3]> {
+        let mut c = [0usize; 3];
+        for a in 0..V::DIM {
+            c[a] = self.cell_along(a, p.axis(a))?;
+        }
+        Some(c)
+    }
+
+    /// Along `axis`, the index of the cell layer that coordinate `x` falls in, clamped to the
+    /// grid (a point just outside can only have neighbours in the edge cells), or `None` if it
+    /// is beyond the search reach: [`Self::cell_at`] one axis at a time.
+    #[inline(always)]
+    pub fn cell_along(&self, axis: usize, x: f32) -> Option<usize> {
+        let f = ((x - self.origin.axis(axis)) * self.inv_cell).floor();
+        let (lo, hi) = (-(self.reach as f32), (self.dims[axis] + self.reach) as f32);
+        (f >= lo && f < hi).then(|| (f.max(0.0) as usize).min(self.dims[axis] - 1))
+    }
+
+    /// The candidates of points in cell `c` (from [`Self::cell_at`]).
+    #[inline(always)]
+    pub fn ranges_in(&self, c: Option<[usize; 3]>) -> CandidateRanges {
+        match c {
+            Some(c) => self.ranges_of_cell(c),
+            None => CandidateRanges { ranges: [(0, 0); MAX_RANGES], len: 0 },
+        }
+    }
+
+    #[inline(always)]
+    fn ranges_of_cell(&self, [cx, cy, cz]: [usize; 3]) -> CandidateRanges {
         let [nx, ny, nz] = self.dims;
-        let cx = key % nx;
-        let cy = (key / nx) % ny;
-        let cz = key / (nx * ny);
         let r = self.reach;
         let x0 = cx.saturating_sub(r);
         let x1 = (cx + r).min(nx - 1);

@@ -8,6 +8,7 @@
 
 pub mod boundary;
 mod disjoint;
+pub mod field;
 pub mod grid;
 pub mod integrator;
 pub mod kernels;
@@ -28,7 +29,8 @@ use disjoint::{Disjoint, components};
 use grid::Grid;
 use integrator::{Scheme, advance, velocity_at_t};
 use kernels::Muller2003Kernels;
-use muller2003::{FluidConstants, LANES, Muller2003, chunk_for};
+pub use muller2003::LANES;
+use muller2003::{FluidConstants, Muller2003, chunk_for};
 
 use crate::scene::{Integrator, Scene};
 
@@ -189,7 +191,9 @@ pub struct ParticleView<'a, V: Vector> {
     last_dt: f32,
     started: bool,
     leapfrog: bool,
-    _dim: PhantomData<V>,
+    grid: &'a Grid<V>,
+    volume: &'a [f32],
+    kernels: Muller2003Kernels,
 }
 
 #[inline(always)]
@@ -216,6 +220,74 @@ impl<V: Vector> ParticleView<'_, V> {
     #[inline]
     pub fn velocity(&self, i: usize) -> V {
         velocity_at_t(gather(&self.v, i), gather(&self.a, i), self.last_dt, self.started, self.leapfrog)
+    }
+
+    /// Fills `out[..count]` with `attribute(i)[k]` for every particle (padded by `LANES` zeros,
+    /// as [`Self::sample_field`] wants them) and returns the particles' bounding box: one
+    /// parallel pass, where two would each pay for waking the pool.
+    pub fn attributes_and_bounds<F: Fn(usize) -> [f32; 3] + Sync>(
+        &self,
+        count: usize,
+        attribute: F,
+        out: &mut [Vec<f32>; 3],
+    ) -> (V, V) {
+        const CHUNK: usize = 8192;
+        let n = self.len();
+        let p0 = if n > 0 { self.position(0) } else { V::ZERO };
+        let mut writers = [Disjoint::empty(); 3];
+        for (k, a) in out.iter_mut().enumerate().take(count) {
+            a.clear();
+            a.resize(n + LANES, 0.0);
+            writers[k] = Disjoint::new(&mut a[..n]);
+        }
+        (0..n.div_ceil(CHUNK))
+            .into_par_iter()
+            .map(|c| {
+                let range = c * CHUNK..((c + 1) * CHUNK).min(n);
+                // SAFETY: each task writes only its own chunk of each array.
+                let slices =
+                    writers.map(|w| if w.len() == 0 { &mut [][..] } else { unsafe { w.range(range.clone()) } });
+                let (mut lo, mut hi) = (p0, p0);
+                for (o, i) in range.enumerate() {
+                    let x = self.position(i);
+                    (lo, hi) = (lo.min_by_axis(x), hi.max_by_axis(x));
+                    let a = attribute(i);
+                    for k in 0..count {
+                        slices[k][o] = a[k];
+                    }
+                }
+                (lo, hi)
+            })
+            .reduce(|| (p0, p0), |a, b| (a.0.min_by_axis(b.0), a.1.max_by_axis(b.1)))
+    }
+
+    /// The colour field Σ (m/ρ) W and the Shepard averages of the first `count` (0 to 3)
+    /// `attributes` (one array per attribute, one value per particle in this view's order,
+    /// padded by `LANES`) at every node of `nodes`, into `out` (its buffers are reused).
+    pub fn sample_field(
+        &self,
+        nodes: &field::NodeGrid<V>,
+        attributes: [&[f32]; 3],
+        count: usize,
+        out: &mut field::SampledField,
+    ) {
+        for a in &attributes[..count] {
+            assert!(a.len() >= self.len() + LANES, "attributes one per particle, padded by LANES");
+        }
+        let particles = field::Particles {
+            x: self.x,
+            volume: self.volume,
+            attributes,
+            attribute_count: count,
+            h2: self.kernels.h2,
+            poly6: self.kernels.poly6_constant(),
+        };
+        field::sample(self.grid, &particles, nodes, out);
+    }
+
+    /// The kernel support radius.
+    pub fn support_radius(&self) -> f32 {
+        self.kernels.h
     }
 }
 
@@ -548,7 +620,9 @@ impl<V: Vector> World<V> {
             last_dt: self.last_dt,
             started: self.step > 0,
             leapfrog: self.scheme == Integrator::Leapfrog,
-            _dim: PhantomData,
+            grid: &self.grid,
+            volume: self.solver.volume(),
+            kernels: self.solver.kernels,
         }
     }
 

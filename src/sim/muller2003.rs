@@ -76,6 +76,11 @@ impl Muller2003 {
         self.fluids.iter().map(|f| f.rest_density).fold(0.0, f32::max)
     }
 
+    /// m/ρ of each particle from the last density pass, padded by `LANES`.
+    pub fn volume(&self) -> &[f32] {
+        &self.volume
+    }
+
     /// Pressure of each particle from the last density pass.
     pub fn pressure(&self) -> &[f32] {
         &self.pressure[..self.pressure.len().saturating_sub(LANES)]

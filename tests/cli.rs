@@ -108,7 +108,7 @@ fn scenes_lists_every_shipped_scene() {
 fn shipped_scenes_folder_and_embedded_list_agree() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
     let mut on_disk = Vec::new();
-    for sub in ["", "bench"] {
+    for sub in ["", "bench", "validation"] {
         for e in std::fs::read_dir(root.join(sub)).unwrap() {
             let p = e.unwrap().path();
             if p.extension().is_some_and(|x| x == "toml") {

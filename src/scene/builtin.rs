@@ -26,6 +26,7 @@ pub const BUILTIN: &[Builtin] = builtin_scenes![
     "bench/block_2d_100k",
     "bench/block_3d_100k",
     "bench/block_2d_1m",
+    "validation/hydrostatic_2d",
 ];
 
 /// What `liquidlight render` renders without a scene argument: the thesis dam break.

@@ -12,7 +12,7 @@ use std::fmt;
 use std::path::Path;
 
 pub use builtin::{BUILTIN, Builtin, DEFAULT_SCENE, builtin};
-pub use schema::{ColourMode, Integrator, Placement, Projection, Shading, Surface};
+pub use schema::{ColourMode, Integrator, Placement, Projection, Shading, Solver, Surface, Walls};
 pub use validate::MAX_SURFACE_NODES;
 
 /// sRGB colour, 8 bits per channel.
@@ -29,6 +29,7 @@ pub struct Scene {
     pub origin: String,
     pub dimensions: usize,
     pub seed: u64,
+    pub solver: Solver,
     pub time: TimeSettings,
     pub world: WorldSettings,
     pub fluids: Vec<Fluid>,
@@ -56,6 +57,9 @@ pub struct WorldSettings {
     pub grid_cell_factor: f32,
     /// rad/s about the view axis.
     pub gravity_rotation: f32,
+    pub walls: Walls,
+    /// Spacing of the wall particles (with `walls = Particles`).
+    pub wall_spacing: f32,
 }
 
 #[derive(Clone, Debug)]
@@ -65,6 +69,8 @@ pub struct Fluid {
     pub rest_density: f32,
     pub stiffness: f32,
     pub viscosity: f32,
+    /// Monaghan's α (WCSPH).
+    pub artificial_viscosity: f32,
     pub particle_mass: f32,
     pub colour: Rgb,
 }

@@ -10,6 +10,7 @@ pub struct RawScene {
     pub name: Option<String>,
     pub dimensions: i64,
     pub seed: Option<u64>,
+    pub solver: Option<Solver>,
     pub time: RawTime,
     pub world: RawWorld,
     #[serde(default)]
@@ -51,6 +52,30 @@ pub struct RawWorld {
     pub wall_damping: Option<f64>,
     pub grid_cell_factor: Option<f64>,
     pub gravity_rotation: Option<f64>,
+    pub walls: Option<Walls>,
+    pub wall_spacing: Option<f64>,
+}
+
+/// Which SPH method advances the fluid.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Solver {
+    /// The thesis' seed model: Müller et al. 2003 kernels, p = k(ρ − ρ0).
+    Muller2003,
+    /// Weakly compressible SPH: Tait equation of state, Wendland C2 kernel, artificial and
+    /// laminar viscosity (Becker & Teschner 2007; Monaghan 1994; Morris et al. 1997).
+    Wcsph,
+}
+
+/// How the box's walls act on the fluid.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Walls {
+    /// Damped reflection of particles that cross a wall (thesis §2.2.6).
+    Reflect,
+    /// Layers of fixed wall particles that carry pressure (Adami et al. 2012), with reflection
+    /// kept as a last resort.
+    Particles,
 }
 
 #[derive(Debug, Deserialize)]
@@ -61,6 +86,7 @@ pub struct RawFluid {
     pub rest_density: f64,
     pub stiffness: f64,
     pub viscosity: Option<f64>,
+    pub artificial_viscosity: Option<f64>,
     pub particle_mass: f64,
     pub colour: Option<String>,
 }

@@ -7,7 +7,9 @@ use toml::Spanned;
 use toml::de::DeTable;
 
 use super::locate::{KeyPath, line_col, path_at, span_of};
-use super::schema::{Integrator, Placement, Projection, RawOutline, RawRender, RawScene, Shading, Surface};
+use super::schema::{
+    Integrator, Placement, Projection, RawOutline, RawRender, RawScene, Shading, Solver, Surface, Walls,
+};
 use super::{
     Barrier, Block, ColourMode, Diagnostic, Fill, Fluid, MAX_PARTICLES, RenderSettings, Rgb, Scene, SceneError,
     TimeSettings, WorldSettings,
@@ -17,6 +19,13 @@ pub const MAX_STEPS: u64 = 1_000_000_000;
 /// More neighbours per particle than this is refused (h ≈ 25 spacings in 2D, 7.8 in 3D).
 /// Most nodes the surface's field grid may have over the box (4096², 256 MiB of samples).
 pub const MAX_SURFACE_NODES: usize = 4096 * 4096;
+
+/// Most wall particles a scene may need.
+const MAX_WALL_PARTICLES: usize = 20_000_000;
+
+/// Monaghan's α when a WCSPH fluid names none: enough to damp acoustic noise, small enough
+/// that a dam break front is not slowed measurably.
+const DEFAULT_ARTIFICIAL_VISCOSITY: f32 = 0.02;
 
 const MAX_NEIGHBOURS: f32 = 2000.0;
 pub const IMAGE_SIDE: (u32, u32) = (16, 8192);
@@ -209,9 +218,14 @@ impl Checker {
                 .gravity_rotation
                 .and_then(|r| self.finite(&KeyPath::table("world", "gravity_rotation"), r))
                 .unwrap_or(0.0),
+            walls: Walls::Reflect,
+            wall_spacing: 0.0,
         };
+        let mut world = world;
 
-        let fluids = self.fluids(&raw);
+        let solver = raw.solver.unwrap_or(Solver::Muller2003);
+        let fluids = self.fluids(&raw, solver);
+        self.walls(&raw, solver, &fluids, &mut world, dim);
         let blocks = self.blocks(&raw, &fluids, &world, dim);
         let barriers = self.barriers(&raw, &world);
         let t = &raw.time;
@@ -237,6 +251,7 @@ impl Checker {
             origin: origin.to_owned(),
             dimensions: dim,
             seed: raw.seed.unwrap_or(1),
+            solver,
             time,
             world,
             fluids,
@@ -246,7 +261,60 @@ impl Checker {
         }
     }
 
-    fn fluids(&mut self, raw: &RawScene) -> Vec<Fluid> {
+    /// `[world] walls` and `wall_spacing`: particle walls need a solver that reads them, and a
+    /// spacing (the first fluid's rest spacing (m/ρ0)^(1/d) unless given) that leaves few enough
+    /// wall particles.
+    fn walls(&mut self, raw: &RawScene, solver: Solver, fluids: &[Fluid], world: &mut WorldSettings, dim: usize) {
+        let p = |key| KeyPath::table("world", key);
+        let default = if solver == Solver::Wcsph { Walls::Particles } else { Walls::Reflect };
+        world.walls = raw.world.walls.unwrap_or(default);
+        if world.walls == Walls::Particles && solver == Solver::Muller2003 {
+            self.err(p("walls"), "the seed model (solver = \"muller2003\") has reflecting walls only; particle walls need solver = \"wcsph\"");
+        }
+        let Some(first) = fluids.first() else { return };
+        let rest = (f64::from(first.particle_mass) / f64::from(first.rest_density)).powf(1.0 / dim as f64) as f32;
+        world.wall_spacing = match raw.world.wall_spacing {
+            Some(s) if world.walls == Walls::Particles => self.positive(p("wall_spacing"), s),
+            Some(_) => {
+                self.err(p("wall_spacing"), "only applies with walls = \"particles\"");
+                rest
+            }
+            None => rest,
+        };
+        if world.walls != Walls::Particles || world.wall_spacing.is_nan() || world.wall_spacing <= 0.0 {
+            return;
+        }
+        // Layers that fill the kernel's support beyond each face, over the box's surface.
+        let layers = (first.h / world.wall_spacing).ceil() as f64;
+        let mut shell = 1.0f64;
+        let mut inner = 1.0f64;
+        for a in 0..dim {
+            let side = f64::from(world.box_max[a] - world.box_min[a]) / f64::from(world.wall_spacing);
+            shell *= side + 2.0 * layers;
+            inner *= side;
+        }
+        let count = shell - inner;
+        if count.is_nan() || count > MAX_WALL_PARTICLES as f64 {
+            self.err(
+                p("wall_spacing"),
+                format!(
+                    "{} m gives about {count:.3e} wall particles (at most {MAX_WALL_PARTICLES}); give a larger spacing",
+                    world.wall_spacing
+                ),
+            );
+        }
+        if first.h < world.wall_spacing {
+            self.err(
+                p("wall_spacing"),
+                format!(
+                    "{} m is more than h = {}: the fluid would not feel the wall before touching it",
+                    world.wall_spacing, first.h
+                ),
+            );
+        }
+    }
+
+    fn fluids(&mut self, raw: &RawScene, solver: Solver) -> Vec<Fluid> {
         if raw.fluid.is_empty() {
             self.err(KeyPath::key("fluid"), "a scene needs at least one [[fluid]] table");
         }
@@ -263,6 +331,14 @@ impl Checker {
                 rest_density: self.positive(p("rest_density"), f.rest_density),
                 stiffness: self.non_negative(p("stiffness"), f.stiffness),
                 viscosity: self.non_negative(p("viscosity"), f.viscosity.unwrap_or(0.0)),
+                artificial_viscosity: match (f.artificial_viscosity, solver) {
+                    (Some(a), Solver::Wcsph) => self.in_range(p("artificial_viscosity"), a, 0.0, 1.0),
+                    (Some(_), Solver::Muller2003) => {
+                        self.err(p("artificial_viscosity"), "only applies with solver = \"wcsph\"");
+                        0.0
+                    }
+                    (None, _) => DEFAULT_ARTIFICIAL_VISCOSITY,
+                },
                 particle_mass: self.positive(p("particle_mass"), f.particle_mass),
                 colour: self.colour(p("colour"), f.colour.as_deref().unwrap_or("#3070ff")),
             };

@@ -16,6 +16,7 @@ mod lanes;
 pub mod muller2003;
 pub mod placement;
 mod vector;
+pub mod wcsph;
 
 use std::marker::PhantomData;
 use std::time::Instant;
@@ -32,7 +33,8 @@ use kernels::Muller2003Kernels;
 pub use muller2003::LANES;
 use muller2003::{FluidConstants, Muller2003, chunk_for};
 
-use crate::scene::{Integrator, Scene};
+use crate::scene::{Integrator, Scene, Solver, Walls};
+use wcsph::{WallParticles, Wcsph, WcsphFluid};
 
 /// The instruction set the solver's lane loops run with on this machine, chosen at run time;
 /// every choice gives the same bits.
@@ -128,7 +130,10 @@ pub struct World<V: Vector> {
     /// The previous order's arrays, written by the next sort and swapped in.
     scratch: Sorted,
     grid: Grid<V>,
-    solver: Muller2003,
+    solver: Method<V>,
+    /// Kernel support radius; the seed kernels at it, for the surface's colour field.
+    h: f32,
+    field_kernels: Muller2003Kernels,
     walls: Boundaries<V>,
     barriers: Vec<Barrier>,
     gravity: [f32; 3],
@@ -167,6 +172,78 @@ pub struct World<V: Vector> {
     _dim: PhantomData<V>,
 }
 
+/// The SPH method of a scene, with its scratch.
+#[derive(Debug)]
+enum Method<V: Vector> {
+    Muller2003(Muller2003),
+    /// Boxed: it owns wall particles and several arrays; the enum stays small.
+    Wcsph(Box<Wcsph<V>>),
+}
+
+impl<V: Vector> Method<V> {
+    fn new(scene: &Scene, fluids: Vec<FluidConstants>) -> Self {
+        let h = scene.fluids[0].h;
+        match scene.solver {
+            Solver::Muller2003 => Method::Muller2003(Muller2003::new(Muller2003Kernels::new(V::DIM, h), fluids)),
+            Solver::Wcsph => {
+                let w = &scene.world;
+                let walls = (w.walls == Walls::Particles).then(|| {
+                    let layers = (h / w.wall_spacing).ceil() as usize;
+                    let barriers: Vec<f32> = scene.barriers.iter().map(|b| b.x).collect();
+                    WallParticles::new(
+                        V::from_xyz(w.box_min),
+                        V::from_xyz(w.box_max),
+                        w.wall_spacing,
+                        layers,
+                        &barriers,
+                    )
+                });
+                let fluids = scene
+                    .fluids
+                    .iter()
+                    .map(|f| WcsphFluid {
+                        rest_density: f.rest_density,
+                        sound_speed2: f.stiffness,
+                        viscosity: f.viscosity,
+                        artificial_viscosity: f.artificial_viscosity,
+                    })
+                    .collect();
+                Method::Wcsph(Box::new(Wcsph::new(h, fluids, walls)))
+            }
+        }
+    }
+
+    /// Stiffness k (c0²) and rest density ρ0 of fluid `f`.
+    fn stiffness_and_rest_density(&self, f: u16) -> (f32, f32) {
+        match self {
+            Method::Muller2003(m) => m.stiffness_and_rest_density(f),
+            Method::Wcsph(w) => (w.fluid(f).sound_speed2, w.fluid(f).rest_density),
+        }
+    }
+
+    fn max_rest_density(&self) -> f32 {
+        match self {
+            Method::Muller2003(m) => m.max_rest_density(),
+            Method::Wcsph(w) => w.max_rest_density(),
+        }
+    }
+
+    /// m/ρ of each particle, padded by `LANES`.
+    fn volume(&self) -> &[f32] {
+        match self {
+            Method::Muller2003(m) => m.volume(),
+            Method::Wcsph(w) => w.volume(),
+        }
+    }
+
+    fn pressure(&self) -> &[f32] {
+        match self {
+            Method::Muller2003(m) => m.pressure(),
+            Method::Wcsph(w) => w.pressure(),
+        }
+    }
+}
+
 /// Per-particle arrays in the shape `World` keeps them, as sort targets.
 #[derive(Debug, Default)]
 struct Sorted {
@@ -175,6 +252,7 @@ struct Sorted {
     mass: Vec<f32>,
     fluid: Vec<u16>,
     id: Vec<u32>,
+    density: Vec<f32>,
 }
 
 /// Read access to the particles at the current time, in cell order.
@@ -319,6 +397,29 @@ impl<V: Vector> World<V> {
                 }
             })
         };
+        let solver = Method::new(scene, fluids);
+        // A solver that integrates density starts each block at rest under gravity: the density
+        // at each particle's depth below the block's top.
+        let mut density = vec![0.0; n];
+        if let Method::Wcsph(w) = &solver {
+            let g = glam::Vec3::from_array(scene.world.gravity);
+            let up = if g.length() > 0.0 { -g.normalize() } else { glam::Vec3::ZERO };
+            let mut first = 0;
+            for block in &scene.blocks {
+                let count = block.particle_count(scene.dimensions) as usize;
+                let corners = (0..8).map(|c| {
+                    glam::Vec3::from_array(std::array::from_fn(|a| {
+                        if c >> a & 1 == 0 { block.min[a] } else { block.max[a] }
+                    }))
+                });
+                let top = corners.map(|c| c.dot(up)).fold(f32::MIN, f32::max);
+                for i in first..(first + count).min(n) {
+                    let height = glam::Vec3::from_array(init.positions[i]).dot(up);
+                    density[i] = w.hydrostatic_density(init.fluids[i], g.length(), top - height);
+                }
+                first += count;
+            }
+        }
         let mut mass: Vec<f32> = init.fluids.iter().map(|&f| scene.fluids[f as usize].particle_mass).collect();
         mass.resize(n + LANES, 0.0);
         Self {
@@ -326,13 +427,15 @@ impl<V: Vector> World<V> {
             x: split(&init.positions, LANES),
             v: split(&init.velocities, LANES),
             a: std::array::from_fn(|d| if d < V::DIM { vec![0.0; n] } else { Vec::new() }),
-            density: vec![0.0; n],
+            density,
             mass,
             fluid: init.fluids,
             id: (0..n as u32).collect(),
             scratch: Sorted::default(),
             grid: Grid::default(),
-            solver: Muller2003::new(Muller2003Kernels::new(V::DIM, h), fluids),
+            solver,
+            h,
+            field_kernels: Muller2003Kernels::new(V::DIM, h),
             walls: Boundaries {
                 min: V::from_xyz(w.box_min),
                 max: V::from_xyz(w.box_max),
@@ -390,7 +493,7 @@ impl<V: Vector> World<V> {
     /// scene's dt: min(cfl·h/(c + v_max), 0.25·√(h/a_max), 0.125·h²/ν). `cfl` is the scene's
     /// (0.4 by default).
     pub fn stable_dt(&self) -> f32 {
-        let h = self.solver.kernels.h;
+        let h = self.h;
         let cfl = self.adaptive.unwrap_or(0.4);
         let mut dt = self.dt;
         let signal = self.sound_speed + self.max_speed;
@@ -430,8 +533,20 @@ impl<V: Vector> World<V> {
         let t1 = Instant::now();
         let n = self.n;
         let limit = self.density_limit.unwrap_or(f32::INFINITY);
-        let (max_density, bad) =
-            self.solver.density(&self.grid, refs(&self.x), &self.mass, &self.fluid, &mut self.density, limit);
+        let t = self.time();
+        let barriers: Vec<bool> = self.barriers.iter().map(|b| b.release_at.is_none_or(|r| t < r)).collect();
+        let gravity_now = self.gravity_at(t);
+        let (max_density, bad) = match &mut self.solver {
+            Method::Muller2003(m) => {
+                m.density(&self.grid, refs(&self.x), &self.mass, &self.fluid, &mut self.density, limit)
+            }
+            Method::Wcsph(w) => {
+                w.set_barriers(&barriers);
+                let state = wcsph::State { x: refs(&self.x), v: refs(&self.v), mass: &self.mass, fluid: &self.fluid };
+                let dt = if self.step > 0 { self.last_dt } else { 0.0 };
+                w.continuity(&self.grid, &state, &mut self.density, dt, gravity_now, limit)
+            }
+        };
         if self.density_limit.is_none() {
             let rest = self.solver.max_rest_density();
             self.density_limit = Some(self.guard.density_factor * rest.max(max_density));
@@ -444,16 +559,15 @@ impl<V: Vector> World<V> {
         let t2 = Instant::now();
         let gravity = self.gravity_at(self.time());
         let acc = components(&mut self.a, V::DIM);
-        let max_accel2 = self.solver.accelerations(
-            &self.grid,
-            refs(&self.x),
-            refs(&self.v),
-            &self.fluid,
-            &self.density,
-            gravity,
-            acc,
-            n,
-        );
+        let max_accel2 = match &mut self.solver {
+            Method::Muller2003(m) => {
+                m.accelerations(&self.grid, refs(&self.x), refs(&self.v), &self.fluid, &self.density, gravity, acc, n)
+            }
+            Method::Wcsph(w) => {
+                let state = wcsph::State { x: refs(&self.x), v: refs(&self.v), mass: &self.mass, fluid: &self.fluid };
+                w.accelerations(&self.grid, &state, &self.density, gravity, acc, n)
+            }
+        };
         let t3 = Instant::now();
         self.timings.grid += (t1 - t0).as_secs_f64();
         self.timings.density += (t2 - t1).as_secs_f64();
@@ -575,7 +689,7 @@ impl<V: Vector> World<V> {
             Integrator::Leapfrog => Scheme::LeapFrog { kick: 0.5 * (self.last_dt + dt) },
             Integrator::Euler => Scheme::Euler,
         };
-        let speed_limit = self.guard.speed_radii_per_step * self.solver.kernels.h / dt;
+        let speed_limit = self.guard.speed_radii_per_step * self.h / dt;
         let t0 = Instant::now();
         let (x, v) = (components(&mut self.x, V::DIM), components(&mut self.v, V::DIM));
         let report = advance(x, v, refs(&self.a), self.n, dt, scheme, speed_limit, &self.walls);
@@ -622,7 +736,7 @@ impl<V: Vector> World<V> {
             leapfrog: self.scheme == Integrator::Leapfrog,
             grid: &self.grid,
             volume: self.solver.volume(),
-            kernels: self.solver.kernels,
+            kernels: self.field_kernels,
         }
     }
 
@@ -635,7 +749,7 @@ impl<V: Vector> World<V> {
     /// the current positions. A diagnostic for benchmarks, not used by the solver.
     pub fn neighbour_stats(&mut self) -> (f64, f64) {
         let _ = self.update_forces();
-        let h2 = self.solver.kernels.h2;
+        let h2 = self.h * self.h;
         let (x, grid) = (refs(&self.x), &self.grid);
         let (pairs, candidates) = (0..self.n)
             .into_par_iter()
@@ -664,8 +778,7 @@ impl<V: Vector> World<V> {
     /// Reorders every per-particle array into the grid's cell order, all in one parallel pass.
     fn sort_into_cells(&mut self) {
         let n = self.n;
-        let order =
-            self.grid.rebuild(refs(&self.x), n, self.bounds.take(), self.solver.kernels.h, self.grid_cell_factor);
+        let order = self.grid.rebuild(refs(&self.x), n, self.bounds.take(), self.h, self.grid_cell_factor);
         let s = &mut self.scratch;
         for d in 0..V::DIM {
             s.x[d].resize(n + LANES, 0.0);
@@ -678,6 +791,13 @@ impl<V: Vector> World<V> {
             s.fluid.resize(n, 0);
         }
         s.id.resize(n, 0);
+        // A solver that integrates density carries it with the particles.
+        let carry_density = matches!(self.solver, Method::Wcsph(_));
+        if carry_density {
+            s.density.resize(n, 0.0);
+        }
+        let sdensity = Disjoint::new(&mut s.density);
+        let density = &self.density;
         let (sx, sv) = (components(&mut s.x, V::DIM), components(&mut s.v, V::DIM));
         let (smass, sfluid, sid) = (Disjoint::new(&mut s.mass), Disjoint::new(&mut s.fluid), Disjoint::new(&mut s.id));
         let (x, v, mass, fluid, id) = (refs(&self.x), refs(&self.v), &self.mass, &self.fluid, &self.id);
@@ -698,6 +818,12 @@ impl<V: Vector> World<V> {
                 for (o, s) in range.clone().enumerate() {
                     oi[o] = id[order[s] as usize];
                 }
+                if carry_density {
+                    let od = sdensity.range(range.clone());
+                    for (o, s) in range.clone().enumerate() {
+                        od[o] = density[order[s] as usize];
+                    }
+                }
                 if !uniform {
                     let (om, of) = (smass.range(range.clone()), sfluid.range(range.clone()));
                     for (o, s) in range.clone().enumerate() {
@@ -716,6 +842,9 @@ impl<V: Vector> World<V> {
             std::mem::swap(&mut self.fluid, &mut s.fluid);
         }
         std::mem::swap(&mut self.id, &mut s.id);
+        if carry_density {
+            std::mem::swap(&mut self.density, &mut s.density);
+        }
     }
 
     /// Approximate bytes of simulation state per particle (for `check` and memory limits).

@@ -66,6 +66,12 @@ fn surfaces_and_spheres_are_bit_identical_across_thread_counts() {
     assert_same_bits("falling_block_3d_spheres", "0.2", 7);
 }
 
+#[test]
+fn wcsph_with_wall_particles_is_bit_identical_across_thread_counts() {
+    // 1600 particles and their wall layers: continuity, wall pressure and force passes.
+    assert_same_bits("validation/hydrostatic_2d", "0.1", 2);
+}
+
 /// Runs `scene` with the lane loops capped at `simd` and returns its CSV dumps, or its
 /// frames if `frames`.
 fn outputs_with_simd(scene: &str, duration: &str, simd: &str, frames: bool) -> Vec<(String, Vec<u8>)> {
@@ -89,8 +95,12 @@ fn every_simd_backend_gives_the_same_bits() {
     // comparison is at least portable against itself and, where the CPU has them, AVX2 and
     // AVX-512 against portable.
     // The surface's colour field is sampled with the lane kernels too: its frames are compared.
-    let runs =
-        [("dam_break_2d", "0.3", false), ("falling_block_3d", "0.05", false), ("dam_break_2d_surface", "1.2", true)];
+    let runs = [
+        ("dam_break_2d", "0.3", false),
+        ("falling_block_3d", "0.05", false),
+        ("dam_break_2d_surface", "1.2", true),
+        ("validation/hydrostatic_2d", "0.05", false),
+    ];
     for (scene, duration, frames) in runs {
         let portable = outputs_with_simd(scene, duration, "portable", frames);
         for simd in ["avx2", "avx512"] {

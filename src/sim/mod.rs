@@ -565,7 +565,7 @@ impl<V: Vector> World<V> {
             }
             Method::Wcsph(w) => {
                 let state = wcsph::State { x: refs(&self.x), v: refs(&self.v), mass: &self.mass, fluid: &self.fluid };
-                w.accelerations(&self.grid, &state, &self.density, gravity, acc, n)
+                w.accelerations(&self.grid, &state, gravity, acc, n)
             }
         };
         let t3 = Instant::now();

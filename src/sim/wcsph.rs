@@ -15,13 +15,15 @@
 //! Summation density was tried first: its pressure at rest is as noisy as the particle
 //! arrangement (a few 10⁻⁴ in density is 10 % of the hydrostatic pressure at c0 = 20√(gH)), and
 //! it is short of ρ0 at a free surface. Every sum is a gather in a fixed order, so the result is
-//! bit-identical for any thread count. The loops are plain scalar code for now.
+//! bit-identical for any thread count. The pair loops are written over [`Lanes`] like the seed
+//! solver's, and a test checks that the backends agree.
 
 use rayon::prelude::*;
 
 use super::Vector;
 use super::disjoint::Disjoint;
 use super::grid::Grid;
+use super::lanes::{Kernel, Lanes, dispatch};
 use super::muller2003::{LANES, chunk_for};
 
 /// The Wendland C2 kernel with support radius h: W = α (1 − q)⁴ (1 + 4q), q = r/h ≤ 1, with
@@ -55,6 +57,11 @@ impl WendlandC2 {
         let t = 1.0 - q;
         let t2 = t * t;
         self.alpha * t2 * t2 * (1.0 + 4.0 * q)
+    }
+
+    /// −20 α/h²: the lane loops sum (1 − q)³ terms and multiply by this once.
+    pub fn grad_constant(&self) -> f32 {
+        -20.0 * self.alpha * self.inv_h * self.inv_h
     }
 
     /// F with ∇W(r) = F · r (F ≤ 0).
@@ -116,9 +123,11 @@ pub struct WallParticles<V: Vector> {
     grid: Grid<V>,
     /// Volume of each wall particle, spacing^d.
     volume: f32,
-    /// Extrapolated pressure and the density the equation of state gives for it.
+    /// Extrapolated pressure, the density the equation of state gives for it and p/ρ² (the
+    /// last two padded by `LANES`).
     pressure: Vec<f32>,
     density: Vec<f32>,
+    pressure_term: Vec<f32>,
 }
 
 impl<V: Vector> WallParticles<V> {
@@ -176,6 +185,7 @@ impl<V: Vector> WallParticles<V> {
             volume: spacing.powi(V::DIM as i32),
             pressure: Vec::new(),
             density: Vec::new(),
+            pressure_term: Vec::new(),
         }
     }
 
@@ -212,17 +222,9 @@ impl<V: Vector> WallParticles<V> {
             };
         }
         self.pressure = vec![0.0; n];
-        self.density = vec![0.0; n];
+        self.density = vec![0.0; n + LANES];
+        self.pressure_term = vec![0.0; n + LANES];
         self.active = Some(barriers.to_vec());
-    }
-
-    #[inline(always)]
-    fn position(&self, b: usize) -> V {
-        let mut p = [0.0f32; 3];
-        for d in 0..V::DIM {
-            p[d] = self.x[d][b];
-        }
-        V::from_xyz(p)
     }
 }
 
@@ -231,9 +233,14 @@ impl<V: Vector> WallParticles<V> {
 pub struct Wcsph<V: Vector> {
     pub kernel: WendlandC2,
     fluids: Vec<WcsphFluid>,
-    pressure: Vec<f32>,
-    /// m/ρ of each particle, padded by `LANES` (what the surface sampler reads).
+    /// What the pair loops read of each neighbour, all padded by `LANES`: density, m/ρ,
+    /// pressure, p/ρ², α c0 and μ.
+    rho: Vec<f32>,
     volume: Vec<f32>,
+    pressure: Vec<f32>,
+    pressure_term: Vec<f32>,
+    alpha_c: Vec<f32>,
+    viscosity: Vec<f32>,
     /// dρ/dt of each particle.
     rate: Vec<f32>,
     walls: Option<WallParticles<V>>,
@@ -242,7 +249,7 @@ pub struct Wcsph<V: Vector> {
 /// δ of the density diffusion: 0.1, the value Molteni & Colagrossi and Antuono et al. use.
 const DELTA: f32 = 0.1;
 
-/// Inputs of a pass, in the particles' cell order.
+/// Inputs of a pass, in the particles' cell order, padded by `LANES`.
 pub struct State<'a> {
     pub x: [&'a [f32]; 3],
     pub v: [&'a [f32]; 3],
@@ -250,22 +257,17 @@ pub struct State<'a> {
     pub fluid: &'a [u16],
 }
 
-#[inline(always)]
-fn at<V: Vector>(c: &[&[f32]; 3], i: usize) -> V {
-    let mut p = [0.0f32; 3];
-    for d in 0..V::DIM {
-        p[d] = c[d][i];
-    }
-    V::from_xyz(p)
-}
-
 impl<V: Vector> Wcsph<V> {
     pub fn new(h: f32, fluids: Vec<WcsphFluid>, walls: Option<WallParticles<V>>) -> Self {
         Self {
             kernel: WendlandC2::new(V::DIM, h),
             fluids,
-            pressure: Vec::new(),
+            rho: Vec::new(),
             volume: Vec::new(),
+            pressure: Vec::new(),
+            pressure_term: Vec::new(),
+            alpha_c: Vec::new(),
+            viscosity: Vec::new(),
             rate: Vec::new(),
             walls,
         }
@@ -275,6 +277,7 @@ impl<V: Vector> Wcsph<V> {
         &self.fluids[f as usize]
     }
 
+    /// m/ρ of each particle, padded by `LANES` (what the surface sampler reads).
     pub fn volume(&self) -> &[f32] {
         &self.volume
     }
@@ -283,8 +286,9 @@ impl<V: Vector> Wcsph<V> {
         self.fluids.iter().map(|f| f.rest_density).fold(0.0, f32::max)
     }
 
+    /// Pressure of each particle from the last density update.
     pub fn pressure(&self) -> &[f32] {
-        &self.pressure
+        &self.pressure[..self.pressure.len().saturating_sub(LANES)]
     }
 
     pub fn walls(&self) -> Option<&WallParticles<V>> {
@@ -299,6 +303,12 @@ impl<V: Vector> Wcsph<V> {
         }
     }
 
+    fn pair_constants(&self, gravity: V) -> PairConstants {
+        let k = self.kernel;
+        let hbar = 0.5 * k.h;
+        PairConstants { h2: k.h2, inv_h: k.inv_h, hbar, eps: 0.01 * hbar * hbar, gravity: gravity.to_xyz() }
+    }
+
     /// Advances every density by `dt` with the continuity equation and updates the pressures:
     /// ρ_i += dt [Σ_j m_j v_ij·∇W_ij + Σ_b m_b v_i·∇W_ib + D_i], at the current positions with
     /// the velocities that moved the particles there (v at the half step). D_i is the δ-SPH
@@ -307,7 +317,6 @@ impl<V: Vector> Wcsph<V> {
     /// Δρ^H_ij = (ρ0/c0²) g·x_ji is taken out (Fourtakas et al. 2019), so that a column at rest
     /// keeps its density gradient. `dt = 0` only computes the pressures. Returns the largest
     /// density and the first slot whose density is not finite or exceeds `limit`.
-    #[allow(clippy::too_many_arguments)]
     pub fn continuity(
         &mut self,
         grid: &Grid<V>,
@@ -318,69 +327,80 @@ impl<V: Vector> Wcsph<V> {
         limit: f32,
     ) -> (f32, Option<usize>) {
         let n = density.len();
-        let kernel = self.kernel;
-        self.pressure.resize(n, 0.0);
-        self.volume.clear();
-        self.volume.resize(n + LANES, 0.0);
+        // The lane loops read up to LANES past any slot without bounds checks: prove the padding.
+        for d in 0..V::DIM {
+            assert!(s.x[d].len() >= n + LANES && s.v[d].len() >= n + LANES, "unpadded arrays");
+        }
+        assert!(s.mass.len() >= n + LANES && s.fluid.len() >= n, "unpadded mass array");
         self.rate.resize(n, 0.0);
-        let (fluids, walls) = (&self.fluids, self.walls.as_ref());
         let chunk = chunk_for(n);
         if dt > 0.0 {
-            let old: &[f32] = density;
-            let hbar = 0.5 * kernel.h;
-            self.rate.par_chunks_mut(chunk).enumerate().for_each(|(c, rate)| {
-                for (o, out) in rate.iter_mut().enumerate() {
-                    let i = c * chunk + o;
-                    let (xi, vi): (V, V) = (at(&s.x, i), at(&s.v, i));
-                    let fi = &fluids[s.fluid[i] as usize];
-                    let rho_i = old[i];
-                    let delta = DELTA * hbar * fi.sound_speed2.sqrt();
-                    let hydrostatic = fi.rest_density / fi.sound_speed2;
-                    let mut sum = 0.0f32;
-                    grid.for_each_candidate_range(i, |range| {
-                        for j in range {
-                            let d = xi - at::<V>(&s.x, j);
-                            let r2 = d.length_squared();
-                            if !(r2 < kernel.h2 && r2 > 0.0) {
-                                continue;
-                            }
-                            let f = kernel.grad_factor(r2.sqrt());
-                            let vij = vi - at::<V>(&s.v, j);
-                            // ψ_ij·∇W_ij = −2 F (ρ_j − ρ_i − Δρ^H) with ∇W_ij = F x_ij.
-                            let drho = old[j] - rho_i - hydrostatic * gravity.dot(-d);
-                            sum += s.mass[j] * (f * vij.dot(d) - delta * 2.0 * f * drho / old[j]);
-                        }
-                    });
-                    if let Some(w) = walls {
-                        let mb = fi.rest_density * w.volume;
-                        for &(lo, hi) in w.grid.ranges_in(w.grid.cell_at(xi)).as_slice() {
-                            for b in lo as usize..hi as usize {
-                                let d = xi - w.position(b);
-                                let r2 = d.length_squared();
-                                if r2 < kernel.h2 && r2 > 0.0 {
-                                    sum += mb * kernel.grad_factor(r2.sqrt()) * vi.dot(d);
-                                }
-                            }
-                        }
-                    }
-                    *out = sum;
+            // The densities the particles had, in this step's cell order.
+            self.rho.clear();
+            self.rho.extend_from_slice(density);
+            self.rho.resize(n + LANES, 0.0);
+            self.volume.clear();
+            self.volume.extend((0..n).map(|i| s.mass[i] / density[i]));
+            self.volume.resize(n + LANES, 0.0);
+            let ctx = PairCtx {
+                len: n,
+                x: s.x,
+                v: s.v,
+                mass: s.mass,
+                fluid: s.fluid,
+                rho: &self.rho,
+                volume: &self.volume,
+                pressure_term: &[],
+                alpha_c: &[],
+                viscosity: &[],
+                k: self.pair_constants(gravity),
+                per_fluid: self.fluids.iter().map(|f| FluidTerms::of(f, self.kernel.h)).collect(),
+                walls: self.walls.as_ref().map(WallView::of),
+            };
+            let grad = self.kernel.grad_constant();
+            self.rate.par_chunks_mut(chunk).enumerate().for_each(|(c, out)| {
+                dispatch(RateJob { ctx: &ctx, grid, first: c * chunk, out });
+                for r in out.iter_mut() {
+                    *r *= grad;
                 }
             });
         }
-        let rate = &self.rate;
-        (density.par_chunks_mut(chunk), self.pressure.par_chunks_mut(chunk), self.volume[..n].par_chunks_mut(chunk))
+        for v in [
+            &mut self.rho,
+            &mut self.volume,
+            &mut self.pressure,
+            &mut self.pressure_term,
+            &mut self.alpha_c,
+            &mut self.viscosity,
+        ] {
+            v.clear();
+            v.resize(n + LANES, 0.0);
+        }
+        let (rate, fluids) = (&self.rate, &self.fluids);
+        (
+            density.par_chunks_mut(chunk),
+            self.rho[..n].par_chunks_mut(chunk),
+            self.volume[..n].par_chunks_mut(chunk),
+            self.pressure[..n].par_chunks_mut(chunk),
+            self.pressure_term[..n].par_chunks_mut(chunk),
+            (self.alpha_c[..n].par_chunks_mut(chunk), self.viscosity[..n].par_chunks_mut(chunk)),
+        )
             .into_par_iter()
             .enumerate()
-            .map(|(c, (rho, p, vol))| {
+            .map(|(c, (density, rho, vol, p, pt, (ac, mu)))| {
                 let (mut max, mut bad) = (0.0f32, None);
                 for o in 0..rho.len() {
                     let i = c * chunk + o;
                     if dt > 0.0 {
-                        rho[o] += dt * rate[i];
+                        density[o] += dt * rate[i];
                     }
                     let f = &fluids[s.fluid[i] as usize];
+                    rho[o] = density[o];
                     p[o] = f.pressure(rho[o]);
                     vol[o] = s.mass[i] / rho[o];
+                    pt[o] = p[o] / (rho[o] * rho[o]);
+                    ac[o] = f.artificial_viscosity * f.sound_speed2.sqrt();
+                    mu[o] = f.viscosity;
                     max = max.max(rho[o]);
                     if bad.is_none() && !(rho[o] <= limit && rho[o] > 0.0) {
                         bad = Some(i);
@@ -399,126 +419,457 @@ impl<V: Vector> Wcsph<V> {
     }
 
     /// Each wall particle's pressure, extrapolated from its fluid neighbours (Adami et al. 2012,
-    /// eq. 27, walls at rest): p_b = [Σ_f p_f W_bf + g · Σ_f ρ_f (x_b − x_f) W_bf] / Σ_f W_bf.
-    fn wall_pressure(&mut self, grid: &Grid<V>, s: &State<'_>, density: &[f32], gravity: V) {
-        let kernel = self.kernel;
+    /// eq. 27, walls at rest): p_b = [Σ_f p_f W_bf + g · Σ_f ρ_f (x_b − x_f) W_bf] / Σ_f W_bf,
+    /// and from it the wall's density (first fluid's equation of state) and p_b/ρ_b².
+    fn wall_pressure(&mut self, grid: &Grid<V>, s: &State<'_>, n: usize, gravity: V) {
         let first = self.fluids[0];
-        let pressure = &self.pressure;
+        let ctx = PairCtx {
+            len: n,
+            x: s.x,
+            v: s.v,
+            mass: s.mass,
+            fluid: s.fluid,
+            rho: &self.rho,
+            volume: &self.volume,
+            pressure_term: &self.pressure,
+            alpha_c: &[],
+            viscosity: &[],
+            k: self.pair_constants(gravity),
+            per_fluid: Vec::new(),
+            walls: None,
+        };
         let Some(w) = self.walls.as_mut() else { return };
-        let (wx, wgrid) = (&w.x, &w.grid);
-        let _ = wgrid;
-        w.pressure.par_iter_mut().zip(w.density.par_iter_mut()).enumerate().with_min_len(256).for_each(
-            |(b, (pb, rb))| {
-                let xb: V = at(&[&wx[0], &wx[1], &wx[2]], b);
-                let (mut sw, mut sp, mut sg) = (0.0f32, 0.0f32, 0.0f32);
-                for &(lo, hi) in grid.ranges_in(grid.cell_at(xb)).as_slice() {
-                    for f in lo as usize..hi as usize {
-                        let d = xb - at::<V>(&s.x, f);
-                        let r2 = d.length_squared();
-                        if r2 < kernel.h2 {
-                            let wbf = kernel.w(r2.sqrt());
-                            sw += wbf;
-                            sp += pressure[f] * wbf;
-                            sg += density[f] * gravity.dot(d) * wbf;
-                        }
-                    }
-                }
-                *pb = if sw > 0.0 { ((sp + sg) / sw).max(0.0) } else { 0.0 };
-                *rb = first.density_of(*pb);
-            },
-        );
+        let wx: [&[f32]; 3] = [&w.x[0], &w.x[1], &w.x[2]];
+        let nw = w.pressure.len();
+        let chunk = chunk_for(nw);
+        w.pressure.par_chunks_mut(chunk).enumerate().for_each(|(c, out)| {
+            dispatch(WallPressureJob { ctx: &ctx, grid, wx, first: c * chunk, out });
+        });
+        for b in 0..nw {
+            let p = w.pressure[b].max(0.0);
+            w.pressure[b] = p;
+            let rho = first.density_of(p);
+            w.density[b] = rho;
+            w.pressure_term[b] = p / (rho * rho);
+        }
     }
 
-    /// Accelerations of the `n` particles, gravity included, into `acc`. Returns the largest
-    /// squared acceleration.
+    /// Accelerations of the `n` particles, gravity included, into `acc`, from the densities of
+    /// the last [`Self::continuity`]. Returns the largest squared acceleration.
     pub fn accelerations(
         &mut self,
         grid: &Grid<V>,
         s: &State<'_>,
-        density: &[f32],
         gravity: V,
         acc: [Disjoint<'_, f32>; 3],
         n: usize,
     ) -> f32 {
-        self.wall_pressure(grid, s, density, gravity);
-        let kernel = self.kernel;
-        let hbar = 0.5 * kernel.h;
-        let eps = 0.01 * hbar * hbar;
-        let (fluids, pressure, walls) = (&self.fluids, &self.pressure, self.walls.as_ref());
+        for d in 0..V::DIM {
+            assert!(acc[d].len() >= n, "short acceleration array");
+        }
+        assert!(self.rho.len() >= n + LANES, "continuity first");
+        self.wall_pressure(grid, s, n, gravity);
+        let ctx = PairCtx {
+            len: n,
+            x: s.x,
+            v: s.v,
+            mass: s.mass,
+            fluid: s.fluid,
+            rho: &self.rho,
+            volume: &self.volume,
+            pressure_term: &self.pressure_term,
+            alpha_c: &self.alpha_c,
+            viscosity: &self.viscosity,
+            k: self.pair_constants(gravity),
+            per_fluid: self.fluids.iter().map(|f| FluidTerms::of(f, self.kernel.h)).collect(),
+            walls: self.walls.as_ref().map(WallView::of),
+        };
+        let grad = self.kernel.grad_constant();
+        let g = gravity.to_xyz();
         let chunk = chunk_for(n);
         (0..n.div_ceil(chunk))
             .into_par_iter()
             .map(|c| {
                 let range = c * chunk..((c + 1) * chunk).min(n);
                 // SAFETY: every task takes its own chunk of indices, so the ranges are disjoint.
-                let out: [&mut [f32]; 3] =
+                let mut out: [&mut [f32]; 3] =
                     std::array::from_fn(|d| if d < V::DIM { unsafe { acc[d].range(range.clone()) } } else { &mut [] });
+                dispatch(ForceJob { ctx: &ctx, grid, first: range.start, out: &mut out });
                 let mut max = 0.0f32;
-                for (o, i) in range.enumerate() {
-                    let (xi, vi): (V, V) = (at(&s.x, i), at(&s.v, i));
-                    let fi = &fluids[s.fluid[i] as usize];
-                    let (rho_i, p_i) = (density[i], pressure[i]);
-                    let pi_term = p_i / (rho_i * rho_i);
-                    let ci = fi.sound_speed2.sqrt();
-                    let mut a = V::ZERO;
-                    grid.for_each_candidate_range(i, |range| {
-                        for j in range {
-                            let d = xi - at::<V>(&s.x, j);
-                            let r2 = d.length_squared();
-                            if !(r2 < kernel.h2 && r2 > 0.0) {
-                                continue;
-                            }
-                            let grad = d * kernel.grad_factor(r2.sqrt());
-                            let fj = &fluids[s.fluid[j] as usize];
-                            let rho_j = density[j];
-                            let mut coef = pi_term + pressure[j] / (rho_j * rho_j);
-                            let vij = vi - at::<V>(&s.v, j);
-                            let vr = vij.dot(d);
-                            let alpha = 0.5 * (fi.artificial_viscosity + fj.artificial_viscosity);
-                            if vr < 0.0 && alpha > 0.0 {
-                                let mu = hbar * vr / (r2 + eps);
-                                let c = 0.5 * (ci + fj.sound_speed2.sqrt());
-                                coef += -alpha * c * mu / (0.5 * (rho_i + rho_j));
-                            }
-                            a -= grad * (s.mass[j] * coef);
-                            let mu_sum = fi.viscosity + fj.viscosity;
-                            if mu_sum > 0.0 {
-                                let lap = s.mass[j] * mu_sum / (rho_i * rho_j) * grad.dot(d) / (r2 + eps);
-                                a += vij * lap;
-                            }
-                        }
-                    });
-                    if let Some(w) = walls {
-                        let mb = fi.rest_density * w.volume;
-                        for &(lo, hi) in w.grid.ranges_in(w.grid.cell_at(xi)).as_slice() {
-                            for b in lo as usize..hi as usize {
-                                let d = xi - w.position(b);
-                                let r2 = d.length_squared();
-                                if !(r2 < kernel.h2 && r2 > 0.0) {
-                                    continue;
-                                }
-                                let grad = d * kernel.grad_factor(r2.sqrt());
-                                let rho_b = w.density[b];
-                                let mut coef = pi_term + w.pressure[b] / (rho_b * rho_b);
-                                let vr = vi.dot(d);
-                                if vr < 0.0 && fi.artificial_viscosity > 0.0 {
-                                    let mu = hbar * vr / (r2 + eps);
-                                    coef += -fi.artificial_viscosity * ci * mu / (0.5 * (rho_i + rho_b));
-                                }
-                                a -= grad * (mb * coef);
-                            }
-                        }
-                    }
-                    a += gravity;
+                for o in 0..range.len() {
+                    let mut a2 = 0.0;
                     for d in 0..V::DIM {
-                        out[d][o] = a.axis(d);
+                        let a = out[d][o] * grad + g[d];
+                        out[d][o] = a;
+                        a2 += a * a;
                     }
-                    max = max.max(a.length_squared());
+                    max = max.max(a2);
                 }
                 max
             })
             .reduce(|| 0.0, f32::max)
     }
+}
+
+/// Constants of the pair terms.
+#[derive(Clone, Copy)]
+struct PairConstants {
+    h2: f32,
+    inv_h: f32,
+    /// The smoothing length ħ = h/2 of the artificial viscosity and δ-SPH.
+    hbar: f32,
+    /// 0.01 ħ²: keeps 1/(r² + ε) finite for close pairs.
+    eps: f32,
+    gravity: [f32; 3],
+}
+
+/// Per-fluid factors of the pair terms for particle i.
+#[derive(Clone, Copy)]
+struct FluidTerms {
+    /// 2 δ ħ c0, the δ-SPH coefficient.
+    two_delta: f32,
+    /// ρ0/c0², which turns g·x into the hydrostatic density difference.
+    hydrostatic: f32,
+    /// Mass a wall particle lends this fluid: ρ0 × wall volume is applied by the caller.
+    rest_density: f32,
+    alpha_c: f32,
+}
+
+impl FluidTerms {
+    fn of(f: &WcsphFluid, h: f32) -> Self {
+        let c0 = f.sound_speed2.sqrt();
+        Self {
+            two_delta: 2.0 * DELTA * 0.5 * h * c0,
+            hydrostatic: f.rest_density / f.sound_speed2,
+            rest_density: f.rest_density,
+            alpha_c: f.artificial_viscosity * c0,
+        }
+    }
+}
+
+/// The active wall particles as the pair loops read them.
+struct WallView<'a, V: Vector> {
+    x: [&'a [f32]; 3],
+    density: &'a [f32],
+    pressure_term: &'a [f32],
+    volume: f32,
+    grid: &'a Grid<V>,
+}
+
+impl<'a, V: Vector> WallView<'a, V> {
+    fn of(w: &'a WallParticles<V>) -> Self {
+        Self {
+            x: [&w.x[0], &w.x[1], &w.x[2]],
+            density: &w.density,
+            pressure_term: &w.pressure_term,
+            volume: w.volume,
+            grid: &w.grid,
+        }
+    }
+}
+
+/// What a pass reads, all in cell order and padded by `LANES` (arrays a pass does not use are
+/// empty).
+struct PairCtx<'a, V: Vector> {
+    len: usize,
+    x: [&'a [f32]; 3],
+    v: [&'a [f32]; 3],
+    mass: &'a [f32],
+    fluid: &'a [u16],
+    rho: &'a [f32],
+    volume: &'a [f32],
+    /// p/ρ² in the force pass; p itself in the wall-pressure pass.
+    pressure_term: &'a [f32],
+    alpha_c: &'a [f32],
+    viscosity: &'a [f32],
+    k: PairConstants,
+    per_fluid: Vec<FluidTerms>,
+    walls: Option<WallView<'a, V>>,
+}
+
+struct RateJob<'a, V: Vector> {
+    ctx: &'a PairCtx<'a, V>,
+    grid: &'a Grid<V>,
+    first: usize,
+    out: &'a mut [f32],
+}
+
+impl<V: Vector> Kernel for RateJob<'_, V> {
+    type Output = ();
+    #[inline(always)]
+    fn run<L: Lanes>(self, s: L) {
+        for o in 0..self.out.len() {
+            self.out[o] = rate_of::<V, L>(s, self.ctx, self.grid, self.first + o);
+        }
+    }
+}
+
+struct ForceJob<'a, 'b, V: Vector> {
+    ctx: &'a PairCtx<'a, V>,
+    grid: &'a Grid<V>,
+    first: usize,
+    out: &'a mut [&'b mut [f32]; 3],
+}
+
+impl<V: Vector> Kernel for ForceJob<'_, '_, V> {
+    type Output = ();
+    #[inline(always)]
+    fn run<L: Lanes>(self, s: L) {
+        for o in 0..self.out[0].len() {
+            let a = force_of::<V, L>(s, self.ctx, self.grid, self.first + o);
+            for d in 0..V::DIM {
+                self.out[d][o] = a[d];
+            }
+        }
+    }
+}
+
+struct WallPressureJob<'a, V: Vector> {
+    ctx: &'a PairCtx<'a, V>,
+    grid: &'a Grid<V>,
+    wx: [&'a [f32]; 3],
+    first: usize,
+    out: &'a mut [f32],
+}
+
+impl<V: Vector> Kernel for WallPressureJob<'_, V> {
+    type Output = ();
+    #[inline(always)]
+    fn run<L: Lanes>(self, s: L) {
+        for o in 0..self.out.len() {
+            self.out[o] = wall_pressure_of::<V, L>(s, self.ctx, self.grid, self.wx, self.first + o);
+        }
+    }
+}
+
+/// dρ_i/dt divided by the kernel's gradient constant (see [`WendlandC2::grad_constant`]).
+#[inline(always)]
+fn rate_of<V: Vector, L: Lanes>(s: L, ctx: &PairCtx<'_, V>, grid: &Grid<V>, i: usize) -> f32 {
+    // No closures in here: a closure is compiled without the caller's target features.
+    let k = ctx.k;
+    let (zero, one, h2, inv_h) = (s.splat(0.0), s.splat(1.0), s.splat(k.h2), s.splat(k.inv_h));
+    let terms = ctx.per_fluid[ctx.fluid[i] as usize];
+    let (mut xi, mut vi, mut hg) = ([zero; 3], [zero; 3], [zero; 3]);
+    for d in 0..V::DIM {
+        xi[d] = s.splat(ctx.x[d][i]);
+        vi[d] = s.splat(ctx.v[d][i]);
+        hg[d] = s.splat(terms.hydrostatic * k.gravity[d]);
+    }
+    let (rho_i, two_delta) = (s.splat(ctx.rho[i]), s.splat(terms.two_delta));
+    let mut acc = zero;
+    for &(start, end) in grid.candidate_ranges(i).as_slice() {
+        // One bounds check per range; the loads below stay inside the padded arrays.
+        assert!(end as usize <= ctx.len);
+        let mut c = start as usize;
+        while c < end as usize {
+            let mut dx = [zero; 3];
+            let mut r2 = zero;
+            for d in 0..V::DIM {
+                // SAFETY: c < end <= len, and every array holds len + LANES values.
+                dx[d] = s.sub(xi[d], unsafe { s.load(ctx.x[d], c) });
+                r2 = s.mul_add(dx[d], dx[d], r2);
+            }
+            let ok = s.and(s.and(s.first(end - c as u32), s.lt(r2, h2)), s.lt(zero, r2));
+            if s.any(ok) {
+                let t = s.sub(one, s.mul(s.sqrt(r2), inv_h));
+                let t3 = s.mul(s.mul(t, t), t);
+                let (mut vd, mut gd) = (zero, zero);
+                for d in 0..V::DIM {
+                    // SAFETY: as above.
+                    let vj = unsafe { s.load(ctx.v[d], c) };
+                    vd = s.mul_add(s.sub(vi[d], vj), dx[d], vd);
+                    gd = s.mul_add(hg[d], dx[d], gd);
+                }
+                // SAFETY: as above.
+                let (m, vol, rho) = unsafe { (s.load(ctx.mass, c), s.load(ctx.volume, c), s.load(ctx.rho, c)) };
+                // ρ_j − ρ_i − Δρ^H_ij with Δρ^H_ij = (ρ0/c0²) g·x_ji = −(ρ0/c0²) g·x_ij.
+                let drho = s.add(s.sub(rho, rho_i), gd);
+                let term = s.sub(s.mul(m, vd), s.mul(s.mul(two_delta, vol), drho));
+                acc = s.add(acc, s.keep(s.mul(t3, term), ok));
+            }
+            c += LANES;
+        }
+    }
+    let mut sum = s.sum(acc);
+    if let Some(w) = &ctx.walls {
+        // Walls at rest: v_ib = v_i; mass ρ0 V_b.
+        let mut wall = zero;
+        let cell = w.grid.cell_at(V::from_xyz([ctx.x[0][i], ctx.x[1][i], if V::DIM == 3 { ctx.x[2][i] } else { 0.0 }]));
+        for &(start, end) in w.grid.ranges_in(cell).as_slice() {
+            assert!(end as usize + LANES <= w.x[0].len());
+            let mut c = start as usize;
+            while c < end as usize {
+                let (mut r2, mut vd) = (zero, zero);
+                for d in 0..V::DIM {
+                    // SAFETY: c < end and the wall arrays hold end + LANES values (asserted).
+                    let t = s.sub(xi[d], unsafe { s.load(w.x[d], c) });
+                    r2 = s.mul_add(t, t, r2);
+                    vd = s.mul_add(vi[d], t, vd);
+                }
+                let ok = s.and(s.and(s.first(end - c as u32), s.lt(r2, h2)), s.lt(zero, r2));
+                if s.any(ok) {
+                    let t = s.sub(one, s.mul(s.sqrt(r2), inv_h));
+                    wall = s.add(wall, s.keep(s.mul(s.mul(s.mul(t, t), t), vd), ok));
+                }
+                c += LANES;
+            }
+        }
+        sum += terms.rest_density * w.volume * s.sum(wall);
+    }
+    sum
+}
+
+/// The pair part of particle i's acceleration, divided by the kernel's gradient constant.
+#[inline(always)]
+fn force_of<V: Vector, L: Lanes>(s: L, ctx: &PairCtx<'_, V>, grid: &Grid<V>, i: usize) -> [f32; 3] {
+    // No closures in here (see rate_of).
+    let k = ctx.k;
+    let (zero, one, h2, inv_h, eps) = (s.splat(0.0), s.splat(1.0), s.splat(k.h2), s.splat(k.inv_h), s.splat(k.eps));
+    let terms = ctx.per_fluid[ctx.fluid[i] as usize];
+    let (mut xi, mut vi) = ([zero; 3], [zero; 3]);
+    for d in 0..V::DIM {
+        xi[d] = s.splat(ctx.x[d][i]);
+        vi[d] = s.splat(ctx.v[d][i]);
+    }
+    let rho_i = ctx.rho[i];
+    let (rho_iv, pt_i, ac_i, mu_i) =
+        (s.splat(rho_i), s.splat(ctx.pressure_term[i]), s.splat(ctx.alpha_c[i]), s.splat(ctx.viscosity[i]));
+    let minus_hbar = s.splat(-k.hbar);
+    // Σ t³ m_j coef_j x_ij (pressure and artificial viscosity) and Σ t³ V_j μ_ij r²/(r²+ε) v_ij.
+    let (mut ap, mut al) = ([zero; 3], [zero; 3]);
+    for &(start, end) in grid.candidate_ranges(i).as_slice() {
+        // One bounds check per range; the loads below stay inside the padded arrays.
+        assert!(end as usize <= ctx.len);
+        let mut c = start as usize;
+        while c < end as usize {
+            let mut dx = [zero; 3];
+            let mut r2 = zero;
+            for d in 0..V::DIM {
+                // SAFETY: c < end <= len, and every array holds len + LANES values.
+                dx[d] = s.sub(xi[d], unsafe { s.load(ctx.x[d], c) });
+                r2 = s.mul_add(dx[d], dx[d], r2);
+            }
+            let ok = s.and(s.and(s.first(end - c as u32), s.lt(r2, h2)), s.lt(zero, r2));
+            if s.any(ok) {
+                let t = s.sub(one, s.mul(s.sqrt(r2), inv_h));
+                let t3 = s.keep(s.mul(s.mul(t, t), t), ok);
+                let mut vij = [zero; 3];
+                let mut vr = zero;
+                for d in 0..V::DIM {
+                    // SAFETY: as above.
+                    vij[d] = s.sub(vi[d], unsafe { s.load(ctx.v[d], c) });
+                    vr = s.mul_add(vij[d], dx[d], vr);
+                }
+                // SAFETY: as above.
+                let (m, vol, rho, pt, ac, mu) = unsafe {
+                    (
+                        s.load(ctx.mass, c),
+                        s.load(ctx.volume, c),
+                        s.load(ctx.rho, c),
+                        s.load(ctx.pressure_term, c),
+                        s.load(ctx.alpha_c, c),
+                        s.load(ctx.viscosity, c),
+                    )
+                };
+                let inv = s.div(one, s.add(r2, eps));
+                // Monaghan: Π_ij = −ᾱc ħ v_ij·x_ij/(r² + ε) / ρ̄_ij on approaching pairs, with
+                // ᾱc = (α_i c_i + α_j c_j)/2 and ρ̄ = (ρ_i + ρ_j)/2.
+                let pi = s.div(s.mul(s.mul(s.add(ac_i, ac), minus_hbar), s.mul(vr, inv)), s.add(rho_iv, rho));
+                let pi = s.keep(pi, s.lt(vr, zero));
+                let fp = s.mul(t3, s.mul(m, s.add(s.add(pt_i, pt), pi)));
+                let fl = s.mul(t3, s.mul(s.mul(vol, s.add(mu_i, mu)), s.mul(r2, inv)));
+                for d in 0..V::DIM {
+                    ap[d] = s.mul_add(fp, dx[d], ap[d]);
+                    al[d] = s.mul_add(fl, vij[d], al[d]);
+                }
+            }
+            c += LANES;
+        }
+    }
+    // Walls: pressure and artificial viscosity only (free slip), wall velocity 0.
+    let mut aw = [zero; 3];
+    if let Some(w) = &ctx.walls {
+        let mb = s.splat(terms.rest_density * w.volume);
+        let ac_i = s.splat(2.0 * terms.alpha_c);
+        let cell = w.grid.cell_at(V::from_xyz([ctx.x[0][i], ctx.x[1][i], if V::DIM == 3 { ctx.x[2][i] } else { 0.0 }]));
+        for &(start, end) in w.grid.ranges_in(cell).as_slice() {
+            assert!(end as usize + LANES <= w.density.len());
+            let mut c = start as usize;
+            while c < end as usize {
+                let mut dx = [zero; 3];
+                let (mut r2, mut vr) = (zero, zero);
+                for d in 0..V::DIM {
+                    // SAFETY: c < end and the wall arrays hold end + LANES values (asserted).
+                    dx[d] = s.sub(xi[d], unsafe { s.load(w.x[d], c) });
+                    r2 = s.mul_add(dx[d], dx[d], r2);
+                    vr = s.mul_add(vi[d], dx[d], vr);
+                }
+                let ok = s.and(s.and(s.first(end - c as u32), s.lt(r2, h2)), s.lt(zero, r2));
+                if s.any(ok) {
+                    let t = s.sub(one, s.mul(s.sqrt(r2), inv_h));
+                    let t3 = s.keep(s.mul(s.mul(t, t), t), ok);
+                    // SAFETY: as above.
+                    let (rho, pt) = unsafe { (s.load(w.density, c), s.load(w.pressure_term, c)) };
+                    let pi = s.div(s.mul(s.mul(ac_i, minus_hbar), vr), s.mul(s.add(r2, eps), s.add(rho_iv, rho)));
+                    let pi = s.keep(pi, s.lt(vr, zero));
+                    let fp = s.mul(t3, s.mul(mb, s.add(s.add(pt_i, pt), pi)));
+                    for d in 0..V::DIM {
+                        aw[d] = s.mul_add(fp, dx[d], aw[d]);
+                    }
+                }
+                c += LANES;
+            }
+        }
+    }
+    // ∇W_ij = F x_ij with F = grad_constant · t³: the caller multiplies by the constant.
+    let mut a = [0.0; 3];
+    for d in 0..V::DIM {
+        a[d] = -(s.sum(ap[d]) + s.sum(aw[d])) + s.sum(al[d]) / rho_i;
+    }
+    a
+}
+
+/// Σ_f (p_f + ρ_f g·x_bf) W_bf / Σ_f W_bf for wall particle b (the caller clamps at 0).
+#[inline(always)]
+fn wall_pressure_of<V: Vector, L: Lanes>(s: L, ctx: &PairCtx<'_, V>, grid: &Grid<V>, wx: [&[f32]; 3], b: usize) -> f32 {
+    let k = ctx.k;
+    let (zero, one, four, h2, inv_h) = (s.splat(0.0), s.splat(1.0), s.splat(4.0), s.splat(k.h2), s.splat(k.inv_h));
+    let (mut xb, mut g) = ([zero; 3], [zero; 3]);
+    let mut p = [0.0f32; 3];
+    for d in 0..V::DIM {
+        p[d] = wx[d][b];
+        xb[d] = s.splat(p[d]);
+        g[d] = s.splat(k.gravity[d]);
+    }
+    let (mut sw, mut sp) = (zero, zero);
+    for &(start, end) in grid.ranges_in(grid.cell_at(V::from_xyz(p))).as_slice() {
+        assert!(end as usize <= ctx.len);
+        let mut c = start as usize;
+        while c < end as usize {
+            let (mut r2, mut gd) = (zero, zero);
+            for d in 0..V::DIM {
+                // SAFETY: c < end <= len, and every array holds len + LANES values.
+                let t = s.sub(xb[d], unsafe { s.load(ctx.x[d], c) });
+                r2 = s.mul_add(t, t, r2);
+                gd = s.mul_add(g[d], t, gd);
+            }
+            let ok = s.and(s.first(end - c as u32), s.lt(r2, h2));
+            if s.any(ok) {
+                let q = s.mul(s.sqrt(r2), inv_h);
+                let t = s.sub(one, q);
+                let t2 = s.mul(t, t);
+                // W/α = (1 − q)⁴ (1 + 4q); α cancels in the ratio.
+                let w = s.keep(s.mul(s.mul(t2, t2), s.mul_add(four, q, one)), ok);
+                // SAFETY: as above.
+                let (pf, rho) = unsafe { (s.load(ctx.pressure_term, c), s.load(ctx.rho, c)) };
+                sw = s.add(sw, w);
+                sp = s.mul_add(w, s.mul_add(rho, gd, pf), sp);
+            }
+            c += LANES;
+        }
+    }
+    let sw = s.sum(sw);
+    if sw > 0.0 { s.sum(sp) / sw } else { 0.0 }
 }
 
 #[cfg(test)]

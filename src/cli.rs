@@ -54,12 +54,16 @@ enum Command {
     Scenes,
     /// Print every scene-file key with its type, default and meaning (Markdown).
     Keys,
-    /// Benchmarks, each run as separate `liquidlight render` processes timed from outside.
+    /// Benchmarks: accuracy against run time (the default), speed, stability.
     Bench(BenchArgs),
 }
 
 #[derive(Debug, Args)]
 struct BenchArgs {
+    /// Accuracy (the default): every validation case with every solver at several
+    /// resolutions; error against wall time. Writes bench.md, .csv and .png.
+    #[arg(long)]
+    accuracy: bool,
     /// Speed: the 100k-particle blocks (1 and 2 threads), the 1M block (memory) and the thesis
     /// scenes with GIF output (render and encode shares).
     #[arg(long)]
@@ -68,7 +72,7 @@ struct BenchArgs {
     /// viscosity, on a dam break and a tank at rest; writes stability.md, .csv and .png.
     #[arg(long)]
     stability: bool,
-    /// Folder for the stability results [default: docs/stability].
+    /// Folder for the accuracy or stability results [default: docs/bench, docs/stability].
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
     /// Short runs that check the benchmark works (for CI); not a measurement.
@@ -293,8 +297,13 @@ fn summary_json(s: &pipeline::Summary) -> serde_json::Value {
 }
 
 fn bench(args: BenchArgs) -> Result<()> {
-    if !args.speed && !args.stability {
-        bail!("choose a benchmark: --speed and/or --stability");
+    let accuracy = args.accuracy || !(args.speed || args.stability);
+    if accuracy {
+        let out_dir = args.out.clone().unwrap_or_else(crate::bench::accuracy_default_dir);
+        let report =
+            crate::bench::accuracy(&crate::bench::AccuracyOptions { quick: args.quick, out_dir: out_dir.clone() })?;
+        print!("{report}");
+        eprintln!("wrote {}/bench.md, bench.csv and bench.png", out_dir.display());
     }
     if args.speed {
         let reps = if args.quick { 1 } else { usize::from(args.reps) };

@@ -7,7 +7,8 @@
 //! - [`render`]: camera, colour maps and the disc splatter;
 //! - [`output`]: PNG, GIF and CSV writers on their own thread;
 //! - [`pipeline`]: one render job end to end; [`cli`]: the command line over it;
-//!   [`bench`]: benchmarks (speed, stability) and [`plot`], the charts they draw.
+//!   [`bench`]: benchmarks (speed, stability, accuracy) and [`plot`], the charts they draw;
+//! - [`validation`]: the validation cases' metrics (experiment and exact solutions).
 //!
 //! ```no_run
 //! use liquidlight::{output::OutputPlan, pipeline, scene::Scene};
@@ -26,3 +27,4 @@ pub mod plot;
 pub mod render;
 pub mod scene;
 pub mod sim;
+pub mod validation;

@@ -179,16 +179,38 @@ pub fn heat_maps(panels: &[HeatMap], lo: f64, hi: f64, legend: &str, label: impl
     chart
 }
 
+/// `charts` one below the other, on a canvas as wide as the widest.
+pub fn stack(charts: &[Chart]) -> Chart {
+    let width = charts.iter().map(|c| c.pixmap.width()).max().unwrap_or(1);
+    let height = charts.iter().map(|c| c.pixmap.height()).sum::<u32>().max(1);
+    let mut out = Chart::new(width, height);
+    let mut y = 0;
+    for c in charts {
+        out.pixmap.draw_pixmap(
+            0,
+            y,
+            c.pixmap.as_ref(),
+            &tiny_skia::PixmapPaint::default(),
+            Transform::identity(),
+            None,
+        );
+        y += c.pixmap.height() as i32;
+    }
+    out
+}
+
 /// One curve of a line plot.
 pub struct Series {
     pub name: String,
     pub colour: Rgb,
     pub points: Vec<(f64, f64)>,
+    /// A label beside each point (or none).
+    pub labels: Vec<String>,
 }
 
 /// A log–log plot of `series`, with decade grid lines and a legend.
 pub fn log_log(title: &str, x_label: &str, y_label: &str, series: &[Series]) -> Chart {
-    let (width, height) = (900u32, 600u32);
+    let (width, height) = (900u32, 480u32);
     let mut chart = Chart::new(width, height);
     let (left, top, right, bottom) = (90.0f32, 60.0f32, 230.0f32, 70.0f32);
     let (pw, ph) = (width as f32 - left - right, height as f32 - top - bottom);
@@ -219,11 +241,14 @@ pub fn log_log(title: &str, x_label: &str, y_label: &str, series: &[Series]) -> 
     chart.text(left + pw / 2.0 - text_width(x_label, 1) / 2.0, top + ph + 30.0, x_label, BLACK, 1);
     chart.text(left, top - 16.0, y_label, BLACK, 1);
     for (k, s) in series.iter().enumerate() {
-        let pts: Vec<(f32, f32)> =
-            s.points.iter().filter(|&&(x, y)| x > 0.0 && y > 0.0).map(|&(x, y)| (px(x), py(y))).collect();
+        let shown: Vec<usize> = (0..s.points.len()).filter(|&i| s.points[i].0 > 0.0 && s.points[i].1 > 0.0).collect();
+        let pts: Vec<(f32, f32)> = shown.iter().map(|&i| (px(s.points[i].0), py(s.points[i].1))).collect();
         chart.polyline(&pts, s.colour, 2.0);
-        for &(x, y) in &pts {
+        for (&i, &(x, y)) in shown.iter().zip(&pts) {
             chart.dot(x, y, 4.0, s.colour);
+            if let Some(l) = s.labels.get(i) {
+                chart.text(x + 7.0, y - 12.0, l, s.colour, 1);
+            }
         }
         let ly = top + 10.0 + k as f32 * 20.0;
         chart.fill_rect(left + pw + 20.0, ly, 24.0, 4.0, s.colour);

@@ -1,6 +1,8 @@
-//! `liquidlight bench`: speed (whole processes timed from outside) and stability (the largest
-//! stable time step across stiffness, viscosity, integrator and solver).
+//! `liquidlight bench`: accuracy (validation cases, error against run time), speed (whole
+//! processes timed from outside) and stability (the largest stable time step across stiffness,
+//! viscosity, integrator and solver).
 
+mod accuracy;
 mod speed;
 mod stability;
 
@@ -8,6 +10,7 @@ use std::path::Path;
 
 use anyhow::{Context, Result};
 
+pub use accuracy::{AccuracyOptions, accuracy, default_out_dir as accuracy_default_dir};
 pub use speed::{SpeedOptions, speed};
 pub use stability::{StabilityOptions, default_out_dir as stability_default_dir, stability};
 

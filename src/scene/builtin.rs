@@ -26,7 +26,9 @@ pub const BUILTIN: &[Builtin] = builtin_scenes![
     "bench/block_2d_100k",
     "bench/block_3d_100k",
     "bench/block_2d_1m",
+    "validation/dam_break_2d",
     "validation/hydrostatic_2d",
+    "validation/hydrostatic_3d",
 ];
 
 /// What `liquidlight render` renders without a scene argument: the thesis dam break.

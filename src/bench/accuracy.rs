@@ -1,0 +1,267 @@
+//! `liquidlight bench --accuracy` (and plain `liquidlight bench`): every validation case with
+//! every solver at several resolutions; error against wall time, the picture a user reads to
+//! choose a solver. The cases and their metrics are in [`crate::validation`]. Each run is timed
+//! on its stepping alone (scoring excluded), on all of the machine's threads, one run at a time.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+
+use crate::plot::{PALETTE, Series, log_log, stack};
+use crate::scene::{Scene, Solver, builtin};
+use crate::validation::{self, Kind, Outcome, Run};
+
+/// Options of `liquidlight bench --accuracy`.
+#[derive(Debug, Clone)]
+pub struct AccuracyOptions {
+    /// The two coarsest resolutions only: a check that the benchmark works, and what
+    /// `cargo test` can afford; not the committed measurement.
+    pub quick: bool,
+    /// Where `bench.md`, `bench.csv` and `bench.png` go.
+    pub out_dir: PathBuf,
+}
+
+/// A validation case: its shipped scene, how it is scored, and the resolutions (the scene's
+/// characteristic length over dx) of the full and quick runs.
+struct Case {
+    scene: &'static str,
+    label: &'static str,
+    kind: Kind,
+    /// What the headline error is.
+    error: &'static str,
+    full: &'static [f64],
+    quick: &'static [f64],
+}
+
+const CASES: &[Case] = &[
+    Case {
+        scene: "validation/dam_break_2d",
+        label: "dam break 2D",
+        kind: Kind::DamBreak,
+        error: "RMS of Z - Z_exp (fitted shift)",
+        full: &[20.0, 40.0, 80.0],
+        quick: &[10.0, 20.0],
+    },
+    Case {
+        scene: "validation/hydrostatic_2d",
+        label: "hydrostatic 2D",
+        kind: Kind::Hydrostatic,
+        error: "pressure L2 error",
+        full: &[10.0, 20.0, 40.0, 80.0],
+        quick: &[10.0, 20.0],
+    },
+    Case {
+        scene: "validation/hydrostatic_3d",
+        label: "hydrostatic 3D",
+        kind: Kind::Hydrostatic,
+        error: "pressure L2 error",
+        // The tank is 0.1 m wide: these resolutions fit whole particles across it.
+        full: &[10.0, 20.0, 30.0, 40.0],
+        quick: &[10.0, 20.0],
+    },
+];
+
+/// A solver as the benchmark runs it, with an optional viscosity override.
+struct Variant {
+    solver: Solver,
+    name: &'static str,
+    /// Replaces every fluid's viscosity (Pa·s).
+    viscosity: Option<f32>,
+}
+
+/// The seed model blows up with water's viscosity (it has no artificial viscosity and its
+/// reflecting walls inject energy, see docs/stability); it is also run at μ = 1 Pa·s, 1000×
+/// water, the smallest of 0.001, 0.01, 0.1 and 1 at which its dam break is not garbage.
+const SOLVERS: &[Variant] = &[
+    Variant { solver: Solver::Wcsph, name: "wcsph", viscosity: None },
+    Variant { solver: Solver::Muller2003, name: "muller2003", viscosity: None },
+    Variant { solver: Solver::Muller2003, name: "muller2003 mu=1", viscosity: Some(1.0) },
+];
+
+/// One row of the table.
+struct Row {
+    case: &'static str,
+    solver: &'static str,
+    resolution: f64,
+    run: Run,
+}
+
+/// The case's scene with `variant` at `resolution`.
+fn scene_for(case: &Case, variant: &Variant, resolution: f64) -> Result<Scene> {
+    let text = builtin(case.scene).with_context(|| format!("missing shipped scene {}", case.scene))?.text;
+    let base = Scene::parse(text, &format!("builtin:{}", case.scene))?;
+    let mut scene = validation::at_resolution(&validation::with_solver(&base, variant.solver), case.kind, resolution)
+        .context("validation scenes place blocks by spacing")?;
+    if let Some(mu) = variant.viscosity {
+        for f in &mut scene.fluids {
+            f.viscosity = mu;
+        }
+    }
+    Ok(scene)
+}
+
+/// Runs every case, writes the table, CSV and plot into `out_dir`, returns the table.
+pub fn accuracy(opts: &AccuracyOptions) -> Result<String> {
+    std::fs::create_dir_all(&opts.out_dir).with_context(|| format!("cannot create {}", opts.out_dir.display()))?;
+    let mut rows = Vec::new();
+    for case in CASES {
+        for variant in SOLVERS {
+            let name = variant.name;
+            for &res in if opts.quick { case.quick } else { case.full } {
+                let scene = scene_for(case, variant, res)?;
+                eprintln!("bench: {}, {name}, resolution {res} ({:.2} s simulated)", case.label, scene.time.duration);
+                let run = validation::run(&scene, case.kind);
+                rows.push(Row { case: case.label, solver: name, resolution: res, run });
+            }
+        }
+    }
+    let charts: Vec<_> = CASES
+        .iter()
+        .map(|case| {
+            let series: Vec<Series> = SOLVERS
+                .iter()
+                .enumerate()
+                .map(|(k, variant)| {
+                    let name = variant.name;
+                    let mine: Vec<&Row> = rows.iter().filter(|r| r.case == case.label && r.solver == name).collect();
+                    let ok: Vec<&&Row> = mine.iter().filter(|r| r.run.outcome.error().is_some()).collect();
+                    Series {
+                        name: name.to_owned(),
+                        colour: PALETTE[k],
+                        points: ok.iter().map(|r| (r.run.wall_s, r.run.outcome.error().unwrap_or(0.0))).collect(),
+                        labels: ok.iter().map(|r| format!("{}", r.resolution)).collect(),
+                    }
+                })
+                .collect();
+            log_log(case.label, "wall time of the run (s); point labels: resolution", case.error, &series)
+        })
+        .collect();
+    stack(&charts).save_png(&opts.out_dir.join("bench.png"))?;
+    super::write_report(&opts.out_dir.join("bench.csv"), &csv(&rows))?;
+    let md = report(&rows, opts.quick);
+    super::write_report(&opts.out_dir.join("bench.md"), &md)?;
+    Ok(md)
+}
+
+fn csv(rows: &[Row]) -> String {
+    let mut out = String::from(
+        "case,solver,resolution,particles,steps,wall_s,particle_steps_per_s,error,\
+         front_rms,front_max,front_rms_shifted,front_max_shifted,front_shift,height_rms,height_max,\
+         pressure_l2,max_density_deviation,max_speed,still_speed,failure\n",
+    );
+    for r in rows {
+        let run = &r.run;
+        let rate = run.particles as f64 * run.steps as f64 / run.wall_s.max(1e-9);
+        let e = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v:.6}"));
+        let mut cols = [const { String::new() }; 12];
+        match &run.outcome {
+            Outcome::DamBreak(s, _) => {
+                for (k, v) in [
+                    s.front.rms,
+                    s.front.max,
+                    s.front_shifted.rms,
+                    s.front_shifted.max,
+                    s.front_shifted.shift,
+                    s.height.rms,
+                    s.height.max,
+                ]
+                .iter()
+                .enumerate()
+                {
+                    cols[k] = format!("{v:.6}");
+                }
+            }
+            Outcome::Hydrostatic(s) => {
+                for (k, v) in [s.pressure_l2, s.max_density_deviation, s.max_speed, s.still_speed].iter().enumerate() {
+                    cols[7 + k] = format!("{v:.6}");
+                }
+            }
+            Outcome::Failed(why) => cols[11] = format!("\"{}\"", why.replace('"', "'")),
+        }
+        let _ = writeln!(
+            out,
+            "{},{},{},{},{},{:.3},{:.0},{},{}",
+            r.case,
+            r.solver,
+            r.resolution,
+            run.particles,
+            run.steps,
+            run.wall_s,
+            rate,
+            e(run.outcome.error()),
+            cols.join(",")
+        );
+    }
+    out
+}
+
+fn report(rows: &[Row], quick: bool) -> String {
+    let mut md = String::new();
+    let _ = writeln!(
+        md,
+        "# Accuracy against run time\n\nEvery validation case (`scenes/validation/`) with every solver at several resolutions \
+         (characteristic length / particle spacing: a/dx for the dam break, H/dx for the columns; dt scales with dx). \
+         Wall time is the stepping alone, on every core of the machine, one run at a time. Metrics: `docs/validation.md`.{}\n",
+        if quick { " QUICK MODE: the coarsest resolutions only, a check that the benchmark works." } else { "" }
+    );
+    for case in CASES {
+        let mine: Vec<&Row> = rows.iter().filter(|r| r.case == case.label).collect();
+        if mine.is_empty() {
+            continue;
+        }
+        let _ = writeln!(md, "## {}\n", case.label);
+        match case.kind {
+            Kind::DamBreak => {
+                let _ = writeln!(
+                    md,
+                    "| solver | a/dx | particles | steps | wall s | particle-steps/s | front RMS (shift) | shift ΔT | front RMS, max (unshifted) | height RMS, max |\n|---|---|---|---|---|---|---|---|---|---|"
+                );
+            }
+            Kind::Hydrostatic => {
+                let _ = writeln!(
+                    md,
+                    "| solver | H/dx | particles | steps | wall s | particle-steps/s | pressure L2 | max \\|ρ/ρ0 − 1\\| | max speed / 1 % √(gH) |\n|---|---|---|---|---|---|---|---|---|"
+                );
+            }
+        }
+        for r in mine {
+            let run = &r.run;
+            let rate = run.particles as f64 * run.steps as f64 / run.wall_s.max(1e-9);
+            let head = format!(
+                "| {} | {} | {} | {} | {:.2} | {:.2e} |",
+                r.solver, r.resolution, run.particles, run.steps, run.wall_s, rate
+            );
+            let tail = match &run.outcome {
+                Outcome::DamBreak(s, _) => format!(
+                    " {:.3} | {:.3} | {:.3}, {:.3} | {:.3}, {:.3} |",
+                    s.front_shifted.rms, s.front_shifted.shift, s.front.rms, s.front.max, s.height.rms, s.height.max
+                ),
+                Outcome::Hydrostatic(s) => format!(
+                    " {:.2} % | {:.3} % | {:.2} |",
+                    100.0 * s.pressure_l2,
+                    100.0 * s.max_density_deviation,
+                    s.max_speed / s.still_speed
+                ),
+                Outcome::Failed(why) => {
+                    let cols = if case.kind == Kind::DamBreak { 4 } else { 3 };
+                    format!(" failed: {} |{}", short(why), " |".repeat(cols - 1))
+                }
+            };
+            let _ = writeln!(md, "{head}{tail}");
+        }
+        md.push('\n');
+    }
+    md
+}
+
+/// The first clause of a failure (the CSV keeps it whole).
+fn short(why: &str) -> String {
+    let end = why.find(':').unwrap_or(why.len());
+    why[..end].replace("the simulation became ", "").replace('|', "/")
+}
+
+/// Where the committed results live.
+pub fn default_out_dir() -> PathBuf {
+    Path::new("docs").join("bench")
+}

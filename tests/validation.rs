@@ -1,0 +1,102 @@
+//! Quick versions of the validation cases (`liquidlight bench` runs them at every resolution;
+//! docs/validation.md defines the metrics). The runs are deterministic, so the tolerances are
+//! not there for noise: they are the targets where the coarse run meets them, and
+//! otherwise a margin over the figure the full benchmark measured at that resolution
+//! (docs/bench/bench.md), so a change that makes the solver less accurate fails here.
+
+use liquidlight::scene::{Scene, Solver, builtin};
+use liquidlight::validation::{self, Kind, Outcome, Run};
+
+fn case(name: &str, kind: Kind, solver: Solver, resolution: f64) -> Run {
+    let scene = Scene::parse(builtin(name).expect("shipped").text, name).expect("valid");
+    let scene = validation::at_resolution(&validation::with_solver(&scene, solver), kind, resolution).expect("spacing");
+    validation::run(&scene, kind)
+}
+
+fn hydrostatic(name: &str, resolution: f64) -> validation::HydrostaticScore {
+    match case(name, Kind::Hydrostatic, Solver::Wcsph, resolution).outcome {
+        Outcome::Hydrostatic(s) => s,
+        other => panic!("{name} at {resolution}: {other:?}"),
+    }
+}
+
+/// The targets for WCSPH: pressure L2 ≤ 2 %, |ρ/ρ0 − 1| ≤ 0.5 % below the surface band,
+/// and a column at rest (speed ≤ 1 % of √(gH)). H/dx = 20 (400 particles) meets them with room:
+/// the full benchmark measures 0.81 %, 0.24 % and 3 % of the speed limit.
+#[test]
+fn hydrostatic_2d_wcsph_meets_its_targets_at_h_over_dx_20() {
+    let s = hydrostatic("validation/hydrostatic_2d", 20.0);
+    assert!(s.pressure_l2 <= 0.02, "{s:?}");
+    assert!(s.max_density_deviation <= 0.005, "{s:?}");
+    assert!(s.max_speed <= s.still_speed, "{s:?}");
+}
+
+/// 3D at H/dx = 10 (250 particles) is too coarse for the 2 % target: the full benchmark
+/// measures 3.36 %, so this allows 4 %; the density and stillness targets hold as they are.
+#[test]
+fn hydrostatic_3d_wcsph_at_h_over_dx_10() {
+    let s = hydrostatic("validation/hydrostatic_3d", 10.0);
+    assert!(s.pressure_l2 <= 0.04, "{s:?}");
+    assert!(s.max_density_deviation <= 0.005, "{s:?}");
+    assert!(s.max_speed <= s.still_speed, "{s:?}");
+}
+
+/// 3D at H/dx = 20 (2000 particles) meets the targets (the full benchmark: 0.80 %,
+/// 0.244 %, 6 % of the speed limit). Ignored: about 20 s in release; CI runs it.
+#[test]
+#[ignore]
+fn hydrostatic_3d_wcsph_meets_its_targets_at_h_over_dx_20() {
+    let s = hydrostatic("validation/hydrostatic_3d", 20.0);
+    assert!(s.pressure_l2 <= 0.02, "{s:?}");
+    assert!(s.max_density_deviation <= 0.005, "{s:?}");
+    assert!(s.max_speed <= s.still_speed, "{s:?}");
+}
+
+/// Convergence: the pressure error against the exact profile falls as the column is resolved
+/// (the full benchmark: 1.47 % at H/dx = 10, 0.81 % at 20).
+#[test]
+fn hydrostatic_pressure_error_shrinks_with_resolution() {
+    let coarse = hydrostatic("validation/hydrostatic_2d", 10.0);
+    let fine = hydrostatic("validation/hydrostatic_2d", 20.0);
+    assert!(fine.pressure_l2 < 0.8 * coarse.pressure_l2, "{coarse:?} then {fine:?}");
+}
+
+fn dam_break(resolution: f64) -> (validation::DamBreakScore, validation::Curves) {
+    match case("validation/dam_break_2d", Kind::DamBreak, Solver::Wcsph, resolution).outcome {
+        Outcome::DamBreak(s, c) => (s, c),
+        other => panic!("dam break at {resolution}: {other:?}"),
+    }
+}
+
+/// The targets (front RMS ≤ 0.10 with the fitted shift, height RMS ≤ 0.05) at
+/// a/dx = 20 (800 particles); the full benchmark measures 0.052 and 0.027 there.
+#[test]
+fn dam_break_wcsph_follows_martin_and_moyce_at_a_over_dx_20() {
+    let (s, _) = dam_break(20.0);
+    assert!(s.front_shifted.rms <= 0.10, "{s:?}");
+    assert!(s.height.rms <= 0.05, "{s:?}");
+    // Unshifted, the simulated surge runs ahead of the experiment (its gate lag): the error is
+    // larger but bounded.
+    assert!(s.front.rms <= 0.25 && s.front.rms >= s.front_shifted.rms, "{s:?}");
+}
+
+/// RMS difference of two front curves at the times of the first.
+fn curve_gap(a: &[(f64, f64)], b: &[(f64, f64)]) -> f64 {
+    let score = validation::dam_break::score(b, a, 0.0).expect("overlap");
+    score.rms
+}
+
+/// Convergence of the dam break: successive refinements change the front curve less and less
+/// (a/dx = 10 → 20 → 40). Against the experiment the error need not shrink (coarse runs are
+/// slowed by numerical dissipation, which happens to offset the experiment's lag), so this is
+/// self-convergence. Ignored: a/dx = 40 takes about 10 s in release; CI runs it.
+#[test]
+#[ignore]
+fn dam_break_front_converges_with_resolution() {
+    let (_, c10) = dam_break(10.0);
+    let (_, c20) = dam_break(20.0);
+    let (_, c40) = dam_break(40.0);
+    let (g1, g2) = (curve_gap(&c10.front, &c20.front), curve_gap(&c20.front, &c40.front));
+    eprintln!("front gaps: |Z10 - Z20| = {g1:.4}, |Z20 - Z40| = {g2:.4}");
+    assert!(g2 < g1, "|Z10 - Z20| = {g1:.3}, |Z20 - Z40| = {g2:.3}");
+}

@@ -56,6 +56,9 @@ enum Command {
     Keys,
     /// Benchmarks: accuracy against run time (the default), speed, stability.
     Bench(BenchArgs),
+    /// Run a validation scene (scenes/validation/) and print its score against experiment or
+    /// the exact solution (metrics: docs/validation.md).
+    Validate(ValidateArgs),
 }
 
 #[derive(Debug, Args)]
@@ -84,6 +87,33 @@ struct BenchArgs {
     /// Also write the report (Markdown) to FILE.
     #[arg(long, value_name = "FILE")]
     report: Option<PathBuf>,
+}
+
+#[derive(Debug, Args)]
+struct ValidateArgs {
+    /// A validation scene: validation/dam_break_2d, validation/hydrostatic_2d, … or a file.
+    scene: String,
+    /// How to score it [default: from the scene's name: dam_break… or hydrostatic…].
+    #[arg(long, value_enum)]
+    case: Option<CaseArg>,
+    /// Run it with this solver instead (walls and constants adapted as `bench` does).
+    #[arg(long, value_enum)]
+    solver: Option<SolverArg>,
+    /// Run it at this resolution (a/dx for the dam break, H/dx for a column).
+    #[arg(long, value_name = "L/DX")]
+    resolution: Option<f64>,
+}
+
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+enum CaseArg {
+    DamBreak,
+    Hydrostatic,
+}
+
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+enum SolverArg {
+    Muller2003,
+    Wcsph,
 }
 
 #[derive(Debug, Args)]
@@ -180,7 +210,66 @@ pub fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Bench(args) => bench(args),
+        Command::Validate(args) => validate(args),
     }
+}
+
+fn validate(args: ValidateArgs) -> Result<()> {
+    use crate::validation::{self, Kind, Outcome};
+    let mut scene = load(&args.scene)?;
+    let kind = match args.case {
+        Some(CaseArg::DamBreak) => Kind::DamBreak,
+        Some(CaseArg::Hydrostatic) => Kind::Hydrostatic,
+        None if args.scene.contains("dam_break") => Kind::DamBreak,
+        None if args.scene.contains("hydrostatic") => Kind::Hydrostatic,
+        None => bail!("cannot tell the case from the name `{}`: give --case", args.scene),
+    };
+    if let Some(s) = args.solver {
+        let solver = match s {
+            SolverArg::Muller2003 => scene::Solver::Muller2003,
+            SolverArg::Wcsph => scene::Solver::Wcsph,
+        };
+        scene = validation::with_solver(&scene, solver);
+    }
+    if let Some(r) = args.resolution {
+        if !(r.is_finite() && (2.0..=1000.0).contains(&r)) {
+            bail!("--resolution: {r} is outside 2 to 1000");
+        }
+        scene = validation::at_resolution(&scene, kind, r)
+            .context("--resolution needs a scene whose first block is placed by spacing")?;
+    }
+    scene.render.frames = false;
+    let run = validation::run(&scene, kind);
+    println!(
+        "{}: {} particles, {} steps, {:.2} s of stepping ({:.2e} particle-steps/s)",
+        scene.name,
+        run.particles,
+        run.steps,
+        run.wall_s,
+        run.particles as f64 * run.steps as f64 / run.wall_s.max(1e-9)
+    );
+    match &run.outcome {
+        Outcome::Hydrostatic(s) => println!(
+            "pressure L2 error {:.3} %, max |rho/rho0 - 1| below the surface band {:.4} %, max speed {:.2e} m/s (at rest: <= {:.2e})",
+            100.0 * s.pressure_l2,
+            100.0 * s.max_density_deviation,
+            s.max_speed,
+            s.still_speed
+        ),
+        Outcome::DamBreak(s, _) => println!(
+            "front Z against Martin & Moyce Table 2: RMS {:.3}, max {:.3} unshifted; RMS {:.3}, max {:.3} with the fitted shift dT = {:.3}\n\
+             height H against Table 6: RMS {:.3}, max {:.3}",
+            s.front.rms,
+            s.front.max,
+            s.front_shifted.rms,
+            s.front_shifted.max,
+            s.front_shifted.shift,
+            s.height.rms,
+            s.height.max
+        ),
+        Outcome::Failed(why) => bail!("the run failed: {why}"),
+    }
+    Ok(())
 }
 
 fn load(arg: &str) -> Result<Scene> {

@@ -134,6 +134,21 @@ fn check_summarises_a_scene() {
 }
 
 #[test]
+fn validate_scores_a_validation_scene_and_refuses_what_it_cannot_score() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let o = liquidlight(root, &["validate", "validation/hydrostatic_2d", "--resolution", "10"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    assert!(out.contains("100 particles") && out.contains("pressure L2 error"), "{out}");
+    let o = liquidlight(root, &["validate", "validation/hydrostatic_2d", "--resolution", "1"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("--resolution: 1 is outside 2 to 1000"), "{}", stderr(&o));
+    let o = liquidlight(root, &["validate", "falling_block_3d"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("give --case"), "{}", stderr(&o));
+}
+
+#[test]
 fn keys_prints_the_scene_reference() {
     let o = liquidlight(Path::new("."), &["keys"]);
     assert!(o.status.success());

@@ -127,7 +127,11 @@ pub fn accuracy(opts: &AccuracyOptions) -> Result<String> {
                     let mine: Vec<&Row> = rows.iter().filter(|r| r.case == case.label && r.solver == name).collect();
                     let ok: Vec<&&Row> = mine.iter().filter(|r| r.run.outcome.error().is_some()).collect();
                     Series {
-                        name: name.to_owned(),
+                        name: if ok.is_empty() && !mine.is_empty() {
+                            format!("{name}: failed at every resolution")
+                        } else {
+                            name.to_owned()
+                        },
                         colour: PALETTE[k],
                         points: ok.iter().map(|r| (r.run.wall_s, r.run.outcome.error().unwrap_or(0.0))).collect(),
                         labels: ok.iter().map(|r| format!("{}", r.resolution)).collect(),

@@ -509,7 +509,8 @@ impl Checker {
         let height = side(self, "height", r.height);
         let fps = f64::from(self.positive(p("fps"), r.fps.unwrap_or(30.0)));
         let max_fps = 1.0 / f64::from(time.dt);
-        if fps > max_fps * (1.0 + 1e-9) {
+        // dt is stored as f32: dt = 0.001 becomes 0.0010000000475, and fps = 1000 must pass.
+        if fps > max_fps * (1.0 + 1e-6) {
             self.err(
                 p("fps"),
                 format!(

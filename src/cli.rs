@@ -93,7 +93,7 @@ struct BenchArgs {
 struct ValidateArgs {
     /// A validation scene: validation/dam_break_2d, validation/hydrostatic_2d, … or a file.
     scene: String,
-    /// How to score it [default: from the scene's name: dam_break… or hydrostatic…].
+    /// How to score it [default: from the scene's name: dam_break…, hydrostatic… or taylor_green…].
     #[arg(long, value_enum)]
     case: Option<CaseArg>,
     /// Run it with this solver instead (walls and constants adapted as `bench` does).
@@ -108,6 +108,7 @@ struct ValidateArgs {
 enum CaseArg {
     DamBreak,
     Hydrostatic,
+    TaylorGreen,
 }
 
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
@@ -222,6 +223,8 @@ fn validate(args: ValidateArgs) -> Result<()> {
         Some(CaseArg::Hydrostatic) => Kind::Hydrostatic,
         None if args.scene.contains("dam_break") => Kind::DamBreak,
         None if args.scene.contains("hydrostatic") => Kind::Hydrostatic,
+        None if args.scene.contains("taylor_green") => Kind::TaylorGreen,
+        Some(CaseArg::TaylorGreen) => Kind::TaylorGreen,
         None => bail!("cannot tell the case from the name `{}`: give --case", args.scene),
     };
     if let Some(s) = args.solver {
@@ -266,6 +269,14 @@ fn validate(args: ValidateArgs) -> Result<()> {
             s.front_shifted.shift,
             s.height.rms,
             s.height.max
+        ),
+        Outcome::TaylorGreen(s) => println!(
+            "kinetic energy decay rate {:.4} /s against the exact {:.4} /s: error {:.2} %; E(end)/E(0) = {:.4} (exact {:.4})",
+            s.rate,
+            s.exact_rate,
+            100.0 * s.rate_error,
+            s.energy_ratio,
+            s.exact_energy_ratio
         ),
         Outcome::Failed(why) => bail!("the run failed: {why}"),
     }

@@ -72,6 +72,12 @@ fn wcsph_with_wall_particles_is_bit_identical_across_thread_counts() {
     assert_same_bits("validation/hydrostatic_2d", "0.1", 2);
 }
 
+#[test]
+fn periodic_box_with_shifting_is_bit_identical_across_thread_counts() {
+    // 2500 particles, wrapped neighbour rows, nearest images and particle shifting.
+    assert_same_bits("validation/taylor_green_2d", "0.1", 3);
+}
+
 /// Runs `scene` with the lane loops capped at `simd` and returns its CSV dumps, or its
 /// frames if `frames`.
 fn outputs_with_simd(scene: &str, duration: &str, simd: &str, frames: bool) -> Vec<(String, Vec<u8>)> {
@@ -100,6 +106,7 @@ fn every_simd_backend_gives_the_same_bits() {
         ("falling_block_3d", "0.05", false),
         ("dam_break_2d_surface", "1.2", true),
         ("validation/hydrostatic_2d", "0.05", false),
+        ("validation/taylor_green_2d", "0.05", false),
     ];
     for (scene, duration, frames) in runs {
         let portable = outputs_with_simd(scene, duration, "portable", frames);

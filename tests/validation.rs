@@ -100,3 +100,36 @@ fn dam_break_front_converges_with_resolution() {
     eprintln!("front gaps: |Z10 - Z20| = {g1:.4}, |Z20 - Z40| = {g2:.4}");
     assert!(g2 < g1, "|Z10 - Z20| = {g1:.3}, |Z20 - Z40| = {g2:.3}");
 }
+
+fn taylor_green(resolution: f64) -> validation::TaylorGreenScore {
+    match case("validation/taylor_green_2d", Kind::TaylorGreen, Solver::Wcsph, resolution).outcome {
+        Outcome::TaylorGreen(s) => s,
+        other => panic!("Taylor–Green at {resolution}: {other:?}"),
+    }
+}
+
+/// L/dx = 25 (625 particles): the full benchmark measures a decay-rate error of 10.6 %; this
+/// allows 15 %. The 5 % target is met from L/dx = 100 (4.8 %, 2.9 % at 200).
+#[test]
+fn taylor_green_decays_near_the_exact_rate_at_l_over_dx_25() {
+    let s = taylor_green(25.0);
+    assert!(s.rate_error <= 0.15, "{s:?}");
+    // Too fast, never too slow: numerical dissipation adds to the viscosity.
+    assert!(s.rate > s.exact_rate, "{s:?}");
+}
+
+/// Convergence: the decay-rate error falls with resolution (10.6 % at 25, 8.3 % at 50).
+#[test]
+fn taylor_green_error_shrinks_with_resolution() {
+    let (coarse, fine) = (taylor_green(25.0), taylor_green(50.0));
+    assert!(fine.rate_error < 0.9 * coarse.rate_error, "{coarse:?} then {fine:?}");
+}
+
+/// The target, ≤ 5 %, at L/dx = 100 (the benchmark: 4.8 %). Ignored: about 8 s in
+/// release; CI runs it.
+#[test]
+#[ignore]
+fn taylor_green_meets_the_five_percent_target_at_l_over_dx_100() {
+    let s = taylor_green(100.0);
+    assert!(s.rate_error <= 0.05, "{s:?}");
+}

@@ -52,6 +52,14 @@ const CASES: &[Case] = &[
         quick: &[10.0, 20.0],
     },
     Case {
+        scene: "validation/taylor_green_2d",
+        label: "Taylor-Green 2D",
+        kind: Kind::TaylorGreen,
+        error: "relative error of the energy decay rate",
+        full: &[25.0, 50.0, 100.0, 200.0],
+        quick: &[25.0, 50.0],
+    },
+    Case {
         scene: "validation/hydrostatic_3d",
         label: "hydrostatic 3D",
         kind: Kind::Hydrostatic,
@@ -110,6 +118,9 @@ pub fn accuracy(opts: &AccuracyOptions) -> Result<String> {
             let name = variant.name;
             for &res in if opts.quick { case.quick } else { case.full } {
                 let scene = scene_for(case, variant, res)?;
+                if !validation::supports(&scene, variant.solver) {
+                    continue;
+                }
                 eprintln!("bench: {}, {name}, resolution {res} ({:.2} s simulated)", case.label, scene.time.duration);
                 let run = validation::run(&scene, case.kind);
                 rows.push(Row { case: case.label, solver: name, resolution: res, run });
@@ -152,13 +163,13 @@ fn csv(rows: &[Row]) -> String {
     let mut out = String::from(
         "case,solver,resolution,particles,steps,wall_s,particle_steps_per_s,error,\
          front_rms,front_max,front_rms_shifted,front_max_shifted,front_shift,height_rms,height_max,\
-         pressure_l2,max_density_deviation,max_speed,still_speed,failure\n",
+         pressure_l2,max_density_deviation,max_speed,still_speed,decay_rate,exact_decay_rate,failure\n",
     );
     for r in rows {
         let run = &r.run;
         let rate = run.particles as f64 * run.steps as f64 / run.wall_s.max(1e-9);
         let e = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v:.6}"));
-        let mut cols = [const { String::new() }; 12];
+        let mut cols = [const { String::new() }; 14];
         match &run.outcome {
             Outcome::DamBreak(s, _) => {
                 for (k, v) in [
@@ -181,7 +192,11 @@ fn csv(rows: &[Row]) -> String {
                     cols[7 + k] = format!("{v:.6}");
                 }
             }
-            Outcome::Failed(why) => cols[11] = format!("\"{}\"", why.replace('"', "'")),
+            Outcome::TaylorGreen(s) => {
+                cols[11] = format!("{:.6}", s.rate);
+                cols[12] = format!("{:.6}", s.exact_rate);
+            }
+            Outcome::Failed(why) => cols[13] = format!("\"{}\"", why.replace('"', "'")),
         }
         let _ = writeln!(
             out,
@@ -222,6 +237,12 @@ fn report(rows: &[Row], quick: bool) -> String {
                     "| solver | a/dx | particles | steps | wall s | particle-steps/s | front RMS (shift) | shift ΔT | front RMS, max (unshifted) | height RMS, max |\n|---|---|---|---|---|---|---|---|---|---|"
                 );
             }
+            Kind::TaylorGreen => {
+                let _ = writeln!(
+                    md,
+                    "| solver | L/dx | particles | steps | wall s | particle-steps/s | decay-rate error | rate (exact) | E(1 s)/E(0) (exact) |\n|---|---|---|---|---|---|---|---|---|"
+                );
+            }
             Kind::Hydrostatic => {
                 let _ = writeln!(
                     md,
@@ -246,6 +267,14 @@ fn report(rows: &[Row], quick: bool) -> String {
                     100.0 * s.pressure_l2,
                     100.0 * s.max_density_deviation,
                     s.max_speed / s.still_speed
+                ),
+                Outcome::TaylorGreen(s) => format!(
+                    " {:.1} % | {:.3} ({:.3}) | {:.3} ({:.3}) |",
+                    100.0 * s.rate_error,
+                    s.rate,
+                    s.exact_rate,
+                    s.energy_ratio,
+                    s.exact_energy_ratio
                 ),
                 Outcome::Failed(why) => {
                     let cols = if case.kind == Kind::DamBreak { 4 } else { 3 };

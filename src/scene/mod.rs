@@ -71,6 +71,8 @@ pub struct Fluid {
     pub viscosity: f32,
     /// Monaghan's α (WCSPH).
     pub artificial_viscosity: f32,
+    /// Pressure at ρ0 (WCSPH): keeps p > 0 in flows without a free surface.
+    pub background_pressure: f32,
     pub particle_mass: f32,
     pub colour: Rgb,
 }
@@ -84,6 +86,8 @@ pub struct Block {
     pub fill: Fill,
     pub placement: Placement,
     pub velocity: [f32; 3],
+    /// Amplitude U of a Taylor–Green vortex over the box (2D), added to `velocity`.
+    pub taylor_green: Option<f32>,
 }
 
 /// How many particles a block holds: a count, or a spacing the count follows from.

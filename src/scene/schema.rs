@@ -76,6 +76,8 @@ pub enum Walls {
     /// Layers of fixed wall particles that carry pressure (Adami et al. 2012), with reflection
     /// kept as a last resort.
     Particles,
+    /// No walls: the box wraps around on every axis (WCSPH).
+    Periodic,
 }
 
 #[derive(Debug, Deserialize)]
@@ -87,6 +89,7 @@ pub struct RawFluid {
     pub stiffness: f64,
     pub viscosity: Option<f64>,
     pub artificial_viscosity: Option<f64>,
+    pub background_pressure: Option<f64>,
     pub particle_mass: f64,
     pub colour: Option<String>,
 }
@@ -101,6 +104,7 @@ pub struct RawBlock {
     pub spacing: Option<f64>,
     pub placement: Option<Placement>,
     pub velocity: Option<Vec<f64>>,
+    pub taylor_green: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]

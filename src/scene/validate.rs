@@ -271,6 +271,29 @@ impl Checker {
         if world.walls == Walls::Particles && solver == Solver::Muller2003 {
             self.err(p("walls"), "the seed model (solver = \"muller2003\") has reflecting walls only; particle walls need solver = \"wcsph\"");
         }
+        if world.walls == Walls::Periodic {
+            if solver == Solver::Muller2003 {
+                self.err(p("walls"), "a periodic box needs solver = \"wcsph\"");
+            }
+            if !raw.barrier.is_empty() {
+                self.err(KeyPath::entry("barrier", 0, "x"), "a periodic box has no walls for a barrier to stand on");
+            }
+            if let Some(f) = fluids.first() {
+                for a in 0..dim {
+                    let side = world.box_max[a] - world.box_min[a];
+                    if side < 3.001 * f.h {
+                        self.err(
+                            p("walls"),
+                            format!(
+                                "a periodic box needs every side at least 3 h = {:.4} m long; {} is {side}",
+                                3.0 * f.h,
+                                AXES[a]
+                            ),
+                        );
+                    }
+                }
+            }
+        }
         let Some(first) = fluids.first() else { return };
         let rest = (f64::from(first.particle_mass) / f64::from(first.rest_density)).powf(1.0 / dim as f64) as f32;
         world.wall_spacing = match raw.world.wall_spacing {
@@ -338,6 +361,14 @@ impl Checker {
                         0.0
                     }
                     (None, _) => DEFAULT_ARTIFICIAL_VISCOSITY,
+                },
+                background_pressure: match (f.background_pressure, solver) {
+                    (Some(b), Solver::Wcsph) => self.non_negative(p("background_pressure"), b),
+                    (Some(_), _) => {
+                        self.err(p("background_pressure"), "only applies with solver = \"wcsph\"");
+                        0.0
+                    }
+                    (None, _) => 0.0,
                 },
                 particle_mass: self.positive(p("particle_mass"), f.particle_mass),
                 colour: self.colour(p("colour"), f.colour.as_deref().unwrap_or("#3070ff")),
@@ -428,7 +459,24 @@ impl Checker {
                 Some(v) => self.vector(p("velocity"), v, dim),
                 None => [0.0; 3],
             };
-            let block = Block { fluid, min, max, fill, placement: b.placement.unwrap_or(Placement::Lattice), velocity };
+            let taylor_green = b.taylor_green.map(|u| {
+                if dim != 2 {
+                    self.err(p("taylor_green"), "the Taylor–Green vortex is a 2D flow; use dimensions = 2");
+                }
+                if world.walls != Walls::Periodic {
+                    self.err(p("taylor_green"), "the vortex fills a periodic box: set [world] walls = \"periodic\"");
+                }
+                self.non_negative(p("taylor_green"), u)
+            });
+            let block = Block {
+                fluid,
+                min,
+                max,
+                fill,
+                placement: b.placement.unwrap_or(Placement::Lattice),
+                velocity,
+                taylor_green,
+            };
             // A kernel radius of hundreds of spacings would give each particle tens of thousands
             // of neighbours: valid arithmetic, but a run that never ends. Refuse it with the why.
             if shaped

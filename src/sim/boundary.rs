@@ -13,12 +13,30 @@ pub struct Boundaries<V: Vector> {
     pub damping: f32,
     /// x of each barrier still holding the fluid.
     pub barriers: Vec<f32>,
+    /// No walls: a particle leaving through a face comes back through the opposite one.
+    pub periodic: bool,
 }
 
 impl<V: Vector> Boundaries<V> {
     /// Applies every wall to a particle that drifted from `old` to `pos` with velocity `vel`.
     #[inline]
     pub fn collide(&self, old: V, pos: &mut V, vel: &mut V) {
+        if self.periodic {
+            for a in 0..V::DIM {
+                let (lo, hi) = (self.min.axis(a), self.max.axis(a));
+                let x = pos.axis(a);
+                if x < lo || x >= hi {
+                    let side = hi - lo;
+                    let mut w = lo + (x - lo).rem_euclid(side);
+                    // rem_euclid can round up to the side itself.
+                    if w >= hi {
+                        w = lo;
+                    }
+                    pos.set_axis(a, w);
+                }
+            }
+            return;
+        }
         for &b in &self.barriers {
             // The side is the one the particle started the step on; a particle exactly on a
             // barrier counts as left of it, which is why right-side hits stop just past it.
@@ -70,7 +88,13 @@ mod tests {
     use super::*;
 
     fn walls2() -> Boundaries<Vec2> {
-        Boundaries { min: Vec2::new(-1.0, -1.0), max: Vec2::new(1.0, 1.0), damping: 0.5, barriers: vec![] }
+        Boundaries {
+            min: Vec2::new(-1.0, -1.0),
+            max: Vec2::new(1.0, 1.0),
+            damping: 0.5,
+            barriers: vec![],
+            periodic: false,
+        }
     }
 
     #[test]
@@ -88,7 +112,13 @@ mod tests {
 
     #[test]
     fn corner_hit_stays_inside_in_3d() {
-        let b = Boundaries { min: Vec3::splat(-1.0), max: Vec3::splat(1.0), damping: 1.0, barriers: vec![] };
+        let b = Boundaries {
+            min: Vec3::splat(-1.0),
+            max: Vec3::splat(1.0),
+            damping: 1.0,
+            barriers: vec![],
+            periodic: false,
+        };
         let old = Vec3::splat(0.95);
         let mut vel = Vec3::new(1.0, 2.0, 3.0);
         let mut pos = old + vel * 0.1;

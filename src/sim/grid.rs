@@ -42,7 +42,11 @@ const CELL_SLACK: f32 = 1.0 + 1e-5;
 #[derive(Debug)]
 pub struct Grid<V: Vector> {
     origin: V,
-    inv_cell: f32,
+    /// 1 / cell side, per axis (the sides differ only in a periodic box, where a whole number
+    /// of cells must fit each side).
+    inv_cell: [f32; 3],
+    /// A periodic box: the grid spans it exactly, and candidate rows wrap around.
+    periodic: Option<(V, V)>,
     /// Cells per axis; the third is 1 in 2D.
     dims: [usize; 3],
     /// How many cells each side of a particle's own cell may hold neighbours.
@@ -62,7 +66,8 @@ impl<V: Vector> Default for Grid<V> {
     fn default() -> Self {
         Self {
             origin: V::ZERO,
-            inv_cell: 1.0,
+            inv_cell: [1.0; 3],
+            periodic: None,
             dims: [1; 3],
             reach: 1,
             cell_start: Vec::new(),
@@ -75,6 +80,12 @@ impl<V: Vector> Default for Grid<V> {
 }
 
 impl<V: Vector> Grid<V> {
+    /// Makes every later [`Self::rebuild`] treat `min`..`max` as a periodic box: each side must
+    /// hold at least three cells of side h, and the particles must lie inside it.
+    pub fn set_periodic(&mut self, min: V, max: V) {
+        self.periodic = Some((min, max));
+    }
+
     /// Sorts the particles (positions as component arrays, `n` of them) into cells of side
     /// `cell_factor · h` (at least h/2) and returns the permutation: slot `s` of the new order
     /// holds the particle that was at `order[s]`. The counting sort is stable, so its result is
@@ -89,21 +100,36 @@ impl<V: Vector> Grid<V> {
         h: f32,
         cell_factor: f32,
     ) -> &[u32] {
-        let (lo, hi) = bounds_known.unwrap_or_else(|| bounds::<V>(x, n));
-        let mut cell = (cell_factor.max(0.5) * h) * CELL_SLACK;
-        // Keep the cell count O(N): sparse particles in a big box get bigger cells.
-        let max_cells = (2 * n + 4096) as f64;
-        loop {
-            let dims = cell_dims::<V>(lo, hi, cell);
-            if dims.iter().map(|&d| d as f64).product::<f64>() <= max_cells {
-                self.dims = dims;
-                break;
+        if let Some((lo, hi)) = self.periodic {
+            // A whole number of cells of at least h per side; the reach is one cell.
+            let mut dims = [1usize; 3];
+            let mut inv = [1.0f32; 3];
+            for a in 0..V::DIM {
+                let side = hi.axis(a) - lo.axis(a);
+                dims[a] = ((side / (h * CELL_SLACK)) as usize).max(1);
+                inv[a] = dims[a] as f32 / side;
             }
-            cell *= 1.25;
+            self.dims = dims;
+            self.origin = lo;
+            self.inv_cell = inv;
+            self.reach = 1;
+        } else {
+            let (lo, hi) = bounds_known.unwrap_or_else(|| bounds::<V>(x, n));
+            let mut cell = (cell_factor.max(0.5) * h) * CELL_SLACK;
+            // Keep the cell count O(N): sparse particles in a big box get bigger cells.
+            let max_cells = (2 * n + 4096) as f64;
+            loop {
+                let dims = cell_dims::<V>(lo, hi, cell);
+                if dims.iter().map(|&d| d as f64).product::<f64>() <= max_cells {
+                    self.dims = dims;
+                    break;
+                }
+                cell *= 1.25;
+            }
+            self.origin = lo;
+            self.inv_cell = [1.0 / cell; 3];
+            self.reach = (h / cell).ceil().max(1.0) as usize;
         }
-        self.origin = lo;
-        self.inv_cell = 1.0 / cell;
-        self.reach = (h / cell).ceil().max(1.0) as usize;
 
         let (origin, inv_cell, dims) = (self.origin, self.inv_cell, self.dims);
         self.keys.resize(n, 0);
@@ -188,7 +214,12 @@ impl<V: Vector> Grid<V> {
     /// is beyond the search reach: [`Self::cell_at`] one axis at a time.
     #[inline(always)]
     pub fn cell_along(&self, axis: usize, x: f32) -> Option<usize> {
-        let f = ((x - self.origin.axis(axis)) * self.inv_cell).floor();
+        let f = ((x - self.origin.axis(axis)) * self.inv_cell[axis]).floor();
+        if self.periodic.is_some() {
+            let d = self.dims[axis] as f32;
+            let w = f - d * (f / d).floor();
+            return w.is_finite().then(|| (w.max(0.0) as usize).min(self.dims[axis] - 1));
+        }
         let (lo, hi) = (-(self.reach as f32), (self.dims[axis] + self.reach) as f32);
         (f >= lo && f < hi).then(|| (f.max(0.0) as usize).min(self.dims[axis] - 1))
     }
@@ -205,6 +236,9 @@ impl<V: Vector> Grid<V> {
     #[inline(always)]
     fn ranges_of_cell(&self, [cx, cy, cz]: [usize; 3]) -> CandidateRanges {
         let [nx, ny, nz] = self.dims;
+        if self.periodic.is_some() {
+            return self.periodic_ranges_of_cell([cx, cy, cz]);
+        }
         let r = self.reach;
         let x0 = cx.saturating_sub(r);
         let x1 = (cx + r).min(nx - 1);
@@ -223,6 +257,37 @@ impl<V: Vector> Grid<V> {
             }
         }
         debug_assert!((z1 - z0 + 1) * (y1 - y0 + 1) <= MAX_RANGES, "reach too large for MAX_RANGES");
+        out
+    }
+
+    /// The wrapped neighbourhood of a cell of a periodic grid (at least 3 cells per axis, so
+    /// no cell is visited twice): per row, one range, or two where it wraps in x.
+    fn periodic_ranges_of_cell(&self, [cx, cy, cz]: [usize; 3]) -> CandidateRanges {
+        let [nx, ny, nz] = self.dims;
+        let wrap = |c: usize, d: i64, n: usize| ((c as i64 + d).rem_euclid(n as i64)) as usize;
+        let mut out = CandidateRanges { ranges: [(0, 0); MAX_RANGES], len: 0 };
+        let zs: &[i64] = if V::DIM == 3 { &[-1, 0, 1] } else { &[0] };
+        let mut push = |start: u32, end: u32| {
+            if start < end && out.len < MAX_RANGES {
+                out.ranges[out.len] = (start, end);
+                out.len += 1;
+            }
+        };
+        for &dz in zs {
+            let z = if V::DIM == 3 { wrap(cz, dz, nz) } else { 0 };
+            for dy in [-1i64, 0, 1] {
+                let row = (z * ny + wrap(cy, dy, ny)) * nx;
+                if cx >= 1 && cx + 1 < nx {
+                    push(self.cell_start[row + cx - 1], self.cell_start[row + cx + 2]);
+                } else if cx == 0 {
+                    push(self.cell_start[row], self.cell_start[row + 2]);
+                    push(self.cell_start[row + nx - 1], self.cell_start[row + nx]);
+                } else {
+                    push(self.cell_start[row], self.cell_start[row + 1]);
+                    push(self.cell_start[row + nx - 2], self.cell_start[row + nx]);
+                }
+            }
+        }
         out
     }
 
@@ -277,12 +342,12 @@ fn cell_dims<V: Vector>(lo: V, hi: V, cell: f32) -> [usize; 3] {
 }
 
 #[inline(always)]
-fn cell_key<V: Vector>(p: [f32; 3], origin: [f32; 3], inv_cell: f32, dims: [usize; 3]) -> u32 {
+fn cell_key<V: Vector>(p: [f32; 3], origin: [f32; 3], inv_cell: [f32; 3], dims: [usize; 3]) -> u32 {
     let mut key = 0usize;
     let mut stride = 1usize;
     for (a, &d) in dims.iter().enumerate().take(V::DIM) {
         // A float-to-int cast saturates (NaN gives 0): a blown-up particle cannot index out.
-        let c = (((p[a] - origin[a]) * inv_cell) as usize).min(d - 1);
+        let c = (((p[a] - origin[a]) * inv_cell[a]) as usize).min(d - 1);
         key += c * stride;
         stride *= d;
     }
@@ -338,6 +403,50 @@ mod tests {
             let p3: Vec<Vec3> =
                 (0..2000).map(|_| Vec3::new(rng.random::<f32>(), rng.random::<f32>(), rng.random::<f32>())).collect();
             assert_eq!(grid_neighbours(&p3, 0.11, factor), brute_force(&p3, 0.11), "3D factor {factor}");
+        }
+    }
+
+    /// Neighbours across the faces of a periodic box, by minimum image, as the grid finds them
+    /// against brute force.
+    #[test]
+    fn periodic_grid_matches_brute_force_with_minimum_images() {
+        fn image(d: f32, side: f32) -> f32 {
+            if d > 0.5 * side {
+                d - side
+            } else if d < -0.5 * side {
+                d + side
+            } else {
+                d
+            }
+        }
+        let mut rng = Pcg64Mcg::seed_from_u64(3);
+        let (side, h) = ([1.0f32, 0.7], 0.09f32);
+        let pos: Vec<Vec2> =
+            (0..1500).map(|_| Vec2::new(rng.random_range(0.0..side[0]), rng.random_range(0.0..side[1]))).collect();
+        let near = |a: Vec2, b: Vec2| {
+            let d = Vec2::new(image(a.x - b.x, side[0]), image(a.y - b.y, side[1]));
+            d.length_squared() < h * h
+        };
+        let mut grid = Grid::<Vec2>::default();
+        grid.set_periodic(Vec2::ZERO, Vec2::new(side[0], side[1]));
+        let x = soa(&pos);
+        let order = grid.rebuild([&x[0], &x[1], &x[2]], pos.len(), None, h, 1.0).to_vec();
+        let sorted: Vec<Vec2> = order.iter().map(|&o| pos[o as usize]).collect();
+        for slot in 0..pos.len() {
+            let mut found = Vec::new();
+            grid.for_each_candidate_range(slot, |range| {
+                for j in range {
+                    if near(sorted[slot], sorted[j]) {
+                        found.push(order[j]);
+                    }
+                }
+            });
+            found.sort_unstable();
+            let len = found.len();
+            found.dedup();
+            assert_eq!(found.len(), len, "a candidate visited twice");
+            let expect: Vec<u32> = (0..pos.len() as u32).filter(|&j| near(sorted[slot], pos[j as usize])).collect();
+            assert_eq!(found, expect, "slot {slot} at {}", sorted[slot]);
         }
     }
 

@@ -148,7 +148,13 @@ mod tests {
     #[test]
     fn exact_for_constant_acceleration() {
         // With the half-step start, leap-frog reproduces x0 + v0 t + ½ g t² at every step.
-        let far = Boundaries { min: Vec2::splat(-1e6), max: Vec2::splat(1e6), damping: 1.0, barriers: vec![] };
+        let far = Boundaries {
+            min: Vec2::splat(-1e6),
+            max: Vec2::splat(1e6),
+            damping: 1.0,
+            barriers: vec![],
+            periodic: false,
+        };
         let (x0, v0, g, dt) = (Vec2::new(0.1, 2.0), Vec2::new(0.5, 3.0), Vec2::new(0.0, -9.8), 0.004f32);
         let mut x = [vec![x0.x], vec![x0.y], vec![]];
         let mut v = [vec![v0.x], vec![v0.y], vec![]];
@@ -181,7 +187,13 @@ mod scheme_tests {
         // A particle on a spring, a = −ω²x, from the origin at speed ω, over a quarter period
         // (exact: x = 1). Euler's error halves with dt, leap-frog's falls four times and is far
         // smaller at equal dt. (Whole periods are a poor test: the errors cancel there.)
-        let far = Boundaries { min: Vec2::splat(-1e6), max: Vec2::splat(1e6), damping: 1.0, barriers: vec![] };
+        let far = Boundaries {
+            min: Vec2::splat(-1e6),
+            max: Vec2::splat(1e6),
+            damping: 1.0,
+            barriers: vec![],
+            periodic: false,
+        };
         let error = |leapfrog: bool, steps: usize| {
             let omega = 1.0f32;
             let dt = std::f32::consts::FRAC_PI_2 / steps as f32;

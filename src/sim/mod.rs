@@ -85,6 +85,12 @@ pub struct Guard {
     pub energy_factor: f64,
 }
 
+/// A of particle shifting. Lind et al. (2012) use 1–6 with the much longer steps of
+/// incompressible SPH; δr ∝ dt here, and a weakly compressible step is about ten times shorter.
+/// Chosen on the Taylor–Green vortex at L/dx = 100: the decay-rate error is 37 % at A = 2 and
+/// 13 %, 7.7 % and 4.8 % at A = 10, 20 and 40; A = 100 is unstable at L/dx = 50.
+const SHIFT_COEFFICIENT: f32 = 40.0;
+
 /// Steps between the guard's energy checks (a pass over the velocities).
 const ENERGY_CHECK_EVERY: u64 = 16;
 /// Particles per partial sum of the energy: fixed, so the sum is the same for any thread count.
@@ -206,9 +212,14 @@ impl<V: Vector> Method<V> {
                         sound_speed2: f.stiffness,
                         viscosity: f.viscosity,
                         artificial_viscosity: f.artificial_viscosity,
+                        background_pressure: f.background_pressure,
                     })
                     .collect();
-                Method::Wcsph(Box::new(Wcsph::new(h, fluids, walls)))
+                let mut wcsph = Wcsph::new(h, fluids, walls);
+                if w.walls == Walls::Periodic {
+                    wcsph.set_periodic(V::from_xyz(w.box_min), V::from_xyz(w.box_max));
+                }
+                Method::Wcsph(Box::new(wcsph))
             }
         }
     }
@@ -401,6 +412,7 @@ impl<V: Vector> World<V> {
         // A solver that integrates density starts each block at rest under gravity: the density
         // at each particle's depth below the block's top.
         let mut density = vec![0.0; n];
+        let w_box = (scene.world.box_min, scene.world.box_max);
         if let Method::Wcsph(w) = &solver {
             let g = glam::Vec3::from_array(scene.world.gravity);
             let up = if g.length() > 0.0 { -g.normalize() } else { glam::Vec3::ZERO };
@@ -417,6 +429,15 @@ impl<V: Vector> World<V> {
                     let height = glam::Vec3::from_array(init.positions[i]).dot(up);
                     density[i] = w.hydrostatic_density(init.fluids[i], g.length(), top - height);
                 }
+                // A Taylor–Green block starts with the vortex's pressure (plus the background).
+                if let Some(u) = block.taylor_green {
+                    for i in first..(first + count).min(n) {
+                        let f = init.fluids[i];
+                        let rho0 = scene.fluids[f as usize].rest_density;
+                        let p = placement::taylor_green_pressure(u, rho0, init.positions[i], w_box.0, w_box.1);
+                        density[i] = w.density_at_pressure(f, p + scene.fluids[f as usize].background_pressure);
+                    }
+                }
                 first += count;
             }
         }
@@ -432,7 +453,13 @@ impl<V: Vector> World<V> {
             fluid: init.fluids,
             id: (0..n as u32).collect(),
             scratch: Sorted::default(),
-            grid: Grid::default(),
+            grid: {
+                let mut grid = Grid::default();
+                if w.walls == Walls::Periodic {
+                    grid.set_periodic(V::from_xyz(w.box_min), V::from_xyz(w.box_max));
+                }
+                grid
+            },
             solver,
             h,
             field_kernels: Muller2003Kernels::new(V::DIM, h),
@@ -441,6 +468,7 @@ impl<V: Vector> World<V> {
                 max: V::from_xyz(w.box_max),
                 damping: w.wall_damping,
                 barriers: Vec::new(),
+                periodic: w.walls == Walls::Periodic,
             },
             barriers: scene.barriers.iter().map(|b| Barrier { x: b.x, release_at: b.release_at }).collect(),
             gravity: w.gravity,
@@ -693,6 +721,7 @@ impl<V: Vector> World<V> {
         let t0 = Instant::now();
         let (x, v) = (components(&mut self.x, V::DIM), components(&mut self.v, V::DIM));
         let report = advance(x, v, refs(&self.a), self.n, dt, scheme, speed_limit, &self.walls);
+        self.shift_particles(dt);
         self.timings.integrate += t0.elapsed().as_secs_f64();
         // Non-finite bounds (a blow-up) would make no grid: let the grid recompute them.
         self.bounds = (report.bounds.0.is_finite() && report.bounds.1.is_finite()).then_some(report.bounds);
@@ -716,6 +745,46 @@ impl<V: Vector> World<V> {
                 Err(self.unstable(b.slot, b.quantity, what))
             }
         }
+    }
+
+    /// Particle shifting in a periodic box (Lind et al. 2012): δr_i = −A ħ |v_i| dt ∇C_i with
+    /// ħ = h/2, from the concentration gradient of the last force pass. A flow without a free
+    /// surface stretches the lattice along its strain (the Taylor–Green vortex's stagnation
+    /// points) into chains whose errors dissipate the flow; the shift keeps the particles
+    /// evenly spread. Positions only: the velocities are not corrected.
+    fn shift_particles(&mut self, dt: f32) {
+        let Method::Wcsph(w) = &self.solver else { return };
+        let Some(grad) = w.concentration_gradient() else { return };
+        let coef = -SHIFT_COEFFICIENT * 0.5 * self.h * dt;
+        let (min, max) = (self.walls.min, self.walls.max);
+        let n = self.n;
+        let v = refs(&self.v);
+        let x = components(&mut self.x, V::DIM);
+        let chunk = chunk_for(n);
+        (0..n.div_ceil(chunk)).into_par_iter().for_each(|c| {
+            let range = c * chunk..((c + 1) * chunk).min(n);
+            // SAFETY: every task takes its own chunk of indices, so the ranges are disjoint.
+            let xs: [&mut [f32]; 3] =
+                std::array::from_fn(|d| if d < V::DIM { unsafe { x[d].range(range.clone()) } } else { &mut [] });
+            for (o, i) in range.enumerate() {
+                let mut speed2 = 0.0;
+                for d in 0..V::DIM {
+                    speed2 += v[d][i] * v[d][i];
+                }
+                let scale = coef * speed2.sqrt();
+                for d in 0..V::DIM {
+                    let (lo, hi) = (min.axis(d), max.axis(d));
+                    let mut p = xs[d][o] + scale * grad[d][i];
+                    if p < lo || p >= hi {
+                        p = lo + (p - lo).rem_euclid(hi - lo);
+                        if p >= hi {
+                            p = lo;
+                        }
+                    }
+                    xs[d][o] = p;
+                }
+            }
+        });
     }
 
     /// The particles at the current time (forces are brought up to date first).

@@ -29,10 +29,39 @@ pub fn place(scene: &Scene) -> InitialState {
             Placement::Random => random(block, dim, block_seed(scene.seed, index), &mut out.positions),
         }
         let added = out.positions.len() - before;
-        out.velocities.extend(std::iter::repeat_n(block.velocity, added));
+        match block.taylor_green {
+            Some(u) => {
+                let (lo, hi) = (scene.world.box_min, scene.world.box_max);
+                for p in &out.positions[before..] {
+                    let v = taylor_green_velocity(u, *p, lo, hi);
+                    out.velocities.push(std::array::from_fn(|a| block.velocity[a] + v[a]));
+                }
+            }
+            None => out.velocities.extend(std::iter::repeat_n(block.velocity, added)),
+        }
         out.fluids.extend(std::iter::repeat_n(block.fluid as u16, added));
     }
     out
+}
+
+/// The 2D Taylor–Green vortex of amplitude `u` over the periodic box `lo`..`hi`:
+/// u = −U cos(k_x x) sin(k_y y), v = U (k_x/k_y) sin(k_x x) cos(k_y y), k = 2π/side, which is
+/// divergence-free (and the classic field for a square box).
+pub fn taylor_green_velocity(u: f32, p: [f32; 3], lo: [f32; 3], hi: [f32; 3]) -> [f32; 3] {
+    let k = |a: usize| 2.0 * std::f64::consts::PI / f64::from(hi[a] - lo[a]);
+    let (kx, ky) = (k(0), k(1));
+    let (x, y) = (f64::from(p[0] - lo[0]) * kx, f64::from(p[1] - lo[1]) * ky);
+    let u = f64::from(u);
+    [(-u * x.cos() * y.sin()) as f32, (u * kx / ky * x.sin() * y.cos()) as f32, 0.0]
+}
+
+/// The pressure of that vortex, less the mean: p = −ρ U²/4 (cos 2k_x x + (k_x/k_y)² cos 2k_y y).
+pub fn taylor_green_pressure(u: f32, rho: f32, p: [f32; 3], lo: [f32; 3], hi: [f32; 3]) -> f32 {
+    let k = |a: usize| 2.0 * std::f64::consts::PI / f64::from(hi[a] - lo[a]);
+    let (kx, ky) = (k(0), k(1));
+    let (x, y) = (f64::from(p[0] - lo[0]) * kx, f64::from(p[1] - lo[1]) * ky);
+    let u = f64::from(u);
+    (-f64::from(rho) * u * u / 4.0 * ((2.0 * x).cos() + (kx / ky).powi(2) * (2.0 * y).cos())) as f32
 }
 
 /// Independent, reproducible streams per block: the scene seed mixed with the block index.

@@ -86,6 +86,8 @@ pub struct WcsphFluid {
     pub viscosity: f32,
     /// Monaghan's α.
     pub artificial_viscosity: f32,
+    /// p at ρ0.
+    pub background_pressure: f32,
 }
 
 impl WcsphFluid {
@@ -100,12 +102,12 @@ impl WcsphFluid {
         let r = rho / self.rest_density;
         let r2 = r * r;
         let r7 = r2 * r2 * r2 * r;
-        (self.b() * (r7 - 1.0)).max(0.0)
+        (self.b() * (r7 - 1.0) + self.background_pressure).max(0.0)
     }
 
     /// ρ(p), the inverse of the equation of state (in f64, then rounded).
     fn density_of(&self, p: f32) -> f32 {
-        let ratio = 1.0 + f64::from(p) / f64::from(self.b());
+        let ratio = 1.0 + (f64::from(p) - f64::from(self.background_pressure)) / f64::from(self.b());
         (f64::from(self.rest_density) * ratio.max(0.0).powf(1.0 / 7.0)) as f32
     }
 }
@@ -244,6 +246,10 @@ pub struct Wcsph<V: Vector> {
     /// dρ/dt of each particle.
     rate: Vec<f32>,
     walls: Option<WallParticles<V>>,
+    /// Sides of a periodic box, if the box is periodic.
+    period: Option<[f32; 3]>,
+    /// ∇C_i = Σ_j V_j ∇W_ij per component (periodic boxes): what particle shifting follows.
+    concentration_gradient: [Vec<f32>; 3],
 }
 
 /// δ of the density diffusion: 0.1, the value Molteni & Colagrossi and Antuono et al. use.
@@ -270,7 +276,21 @@ impl<V: Vector> Wcsph<V> {
             viscosity: Vec::new(),
             rate: Vec::new(),
             walls,
+            period: None,
+            concentration_gradient: Default::default(),
         }
+    }
+
+    /// ∇C of each particle from the last force pass, in a periodic box (else `None`).
+    pub fn concentration_gradient(&self) -> Option<[&[f32]; 3]> {
+        self.period?;
+        let g = &self.concentration_gradient;
+        Some([&g[0], &g[1], &g[2]])
+    }
+
+    /// Makes the box `min`..`max` periodic: pairs are taken to their nearest image.
+    pub fn set_periodic(&mut self, min: V, max: V) {
+        self.period = Some(std::array::from_fn(|d| if d < V::DIM { max.axis(d) - min.axis(d) } else { 1.0 }));
     }
 
     pub fn fluid(&self, f: u16) -> &WcsphFluid {
@@ -306,7 +326,14 @@ impl<V: Vector> Wcsph<V> {
     fn pair_constants(&self, gravity: V) -> PairConstants {
         let k = self.kernel;
         let hbar = 0.5 * k.h;
-        PairConstants { h2: k.h2, inv_h: k.inv_h, hbar, eps: 0.01 * hbar * hbar, gravity: gravity.to_xyz() }
+        PairConstants {
+            h2: k.h2,
+            inv_h: k.inv_h,
+            hbar,
+            eps: 0.01 * hbar * hbar,
+            gravity: gravity.to_xyz(),
+            period: self.period,
+        }
     }
 
     /// Advances every density by `dt` with the continuity equation and updates the pressures:
@@ -411,6 +438,11 @@ impl<V: Vector> Wcsph<V> {
             .reduce(|| (0.0, None), |a, b| (a.0.max(b.0), a.1.or(b.1)))
     }
 
+    /// The density at which fluid `f` has pressure `p`.
+    pub fn density_at_pressure(&self, f: u16, p: f32) -> f32 {
+        self.fluids[f as usize].density_of(p)
+    }
+
     /// The density of a fluid `f` particle at `depth` below a free surface, at rest under
     /// gravity `g`: the starting density, so a column starts in equilibrium.
     pub fn hydrostatic_density(&self, f: u16, g: f32, depth: f32) -> f32 {
@@ -487,6 +519,26 @@ impl<V: Vector> Wcsph<V> {
         let grad = self.kernel.grad_constant();
         let g = gravity.to_xyz();
         let chunk = chunk_for(n);
+        if self.period.is_some() {
+            for d in 0..V::DIM {
+                self.concentration_gradient[d].clear();
+                self.concentration_gradient[d].resize(n, 0.0);
+            }
+            let [g0, g1, g2] = &mut self.concentration_gradient;
+            let outs = [Disjoint::new(g0), Disjoint::new(g1), Disjoint::new(g2)];
+            (0..n.div_ceil(chunk)).into_par_iter().for_each(|c| {
+                let range = c * chunk..((c + 1) * chunk).min(n);
+                // SAFETY: every task takes its own chunk of indices, so the ranges are disjoint.
+                let mut out: [&mut [f32]; 3] =
+                    std::array::from_fn(|d| if d < V::DIM { unsafe { outs[d].range(range.clone()) } } else { &mut [] });
+                dispatch(GradCJob { ctx: &ctx, grid, first: range.start, out: &mut out });
+                for d in 0..V::DIM {
+                    for v in out[d].iter_mut() {
+                        *v *= grad;
+                    }
+                }
+            });
+        }
         (0..n.div_ceil(chunk))
             .into_par_iter()
             .map(|c| {
@@ -521,6 +573,16 @@ struct PairConstants {
     /// 0.01 ħ²: keeps 1/(r² + ε) finite for close pairs.
     eps: f32,
     gravity: [f32; 3],
+    /// Sides of a periodic box (pair vectors are taken to the nearest image), or `None`.
+    period: Option<[f32; 3]>,
+}
+
+/// x_i − x_j at its nearest periodic image: a difference beyond half a side wraps by a side.
+#[inline(always)]
+fn nearest_image<L: Lanes>(s: L, d: L::F, side: f32) -> L::F {
+    let (l, half) = (s.splat(side), s.splat(0.5 * side));
+    let minus_half = s.splat(-0.5 * side);
+    s.add(s.sub(d, s.keep(l, s.lt(half, d))), s.keep(l, s.lt(d, minus_half)))
 }
 
 /// Per-fluid factors of the pair terms for particle i.
@@ -604,6 +666,70 @@ impl<V: Vector> Kernel for RateJob<'_, V> {
     }
 }
 
+struct GradCJob<'a, 'b, V: Vector> {
+    ctx: &'a PairCtx<'a, V>,
+    grid: &'a Grid<V>,
+    first: usize,
+    out: &'a mut [&'b mut [f32]; 3],
+}
+
+impl<V: Vector> Kernel for GradCJob<'_, '_, V> {
+    type Output = ();
+    #[inline(always)]
+    fn run<L: Lanes>(self, s: L) {
+        for o in 0..self.out[0].len() {
+            let g = grad_c_of::<V, L>(s, self.ctx, self.grid, self.first + o);
+            for d in 0..V::DIM {
+                self.out[d][o] = g[d];
+            }
+        }
+    }
+}
+
+/// Σ_j V_j t³ x_ij: ∇C_i divided by the kernel's gradient constant.
+#[inline(always)]
+fn grad_c_of<V: Vector, L: Lanes>(s: L, ctx: &PairCtx<'_, V>, grid: &Grid<V>, i: usize) -> [f32; 3] {
+    let k = ctx.k;
+    let (zero, one, h2, inv_h) = (s.splat(0.0), s.splat(1.0), s.splat(k.h2), s.splat(k.inv_h));
+    let mut xi = [zero; 3];
+    for d in 0..V::DIM {
+        xi[d] = s.splat(ctx.x[d][i]);
+    }
+    let mut acc = [zero; 3];
+    for &(start, end) in grid.candidate_ranges(i).as_slice() {
+        assert!(end as usize <= ctx.len);
+        let mut c = start as usize;
+        while c < end as usize {
+            let mut dx = [zero; 3];
+            let mut r2 = zero;
+            for d in 0..V::DIM {
+                // SAFETY: c < end <= len, and every array holds len + LANES values.
+                dx[d] = s.sub(xi[d], unsafe { s.load(ctx.x[d], c) });
+                if let Some(p) = k.period {
+                    dx[d] = nearest_image(s, dx[d], p[d]);
+                }
+                r2 = s.mul_add(dx[d], dx[d], r2);
+            }
+            let ok = s.and(s.and(s.first(end - c as u32), s.lt(r2, h2)), s.lt(zero, r2));
+            if s.any(ok) {
+                let t = s.sub(one, s.mul(s.sqrt(r2), inv_h));
+                // SAFETY: as above.
+                let vol = unsafe { s.load(ctx.volume, c) };
+                let f = s.keep(s.mul(s.mul(s.mul(t, t), t), vol), ok);
+                for d in 0..V::DIM {
+                    acc[d] = s.mul_add(f, dx[d], acc[d]);
+                }
+            }
+            c += LANES;
+        }
+    }
+    let mut g = [0.0; 3];
+    for d in 0..V::DIM {
+        g[d] = s.sum(acc[d]);
+    }
+    g
+}
+
 struct ForceJob<'a, 'b, V: Vector> {
     ctx: &'a PairCtx<'a, V>,
     grid: &'a Grid<V>,
@@ -667,6 +793,9 @@ fn rate_of<V: Vector, L: Lanes>(s: L, ctx: &PairCtx<'_, V>, grid: &Grid<V>, i: u
             for d in 0..V::DIM {
                 // SAFETY: c < end <= len, and every array holds len + LANES values.
                 dx[d] = s.sub(xi[d], unsafe { s.load(ctx.x[d], c) });
+                if let Some(p) = k.period {
+                    dx[d] = nearest_image(s, dx[d], p[d]);
+                }
                 r2 = s.mul_add(dx[d], dx[d], r2);
             }
             let ok = s.and(s.and(s.first(end - c as u32), s.lt(r2, h2)), s.lt(zero, r2));
@@ -747,6 +876,9 @@ fn force_of<V: Vector, L: Lanes>(s: L, ctx: &PairCtx<'_, V>, grid: &Grid<V>, i: 
             for d in 0..V::DIM {
                 // SAFETY: c < end <= len, and every array holds len + LANES values.
                 dx[d] = s.sub(xi[d], unsafe { s.load(ctx.x[d], c) });
+                if let Some(p) = k.period {
+                    dx[d] = nearest_image(s, dx[d], p[d]);
+                }
                 r2 = s.mul_add(dx[d], dx[d], r2);
             }
             let ok = s.and(s.and(s.first(end - c as u32), s.lt(r2, h2)), s.lt(zero, r2));
@@ -911,7 +1043,13 @@ mod tests {
 
     #[test]
     fn tait_pressure_inverts() {
-        let f = WcsphFluid { rest_density: 1000.0, sound_speed2: 400.0, viscosity: 0.0, artificial_viscosity: 0.0 };
+        let f = WcsphFluid {
+            rest_density: 1000.0,
+            sound_speed2: 400.0,
+            viscosity: 0.0,
+            artificial_viscosity: 0.0,
+            background_pressure: 0.0,
+        };
         assert_eq!(f.pressure(1000.0), 0.0);
         assert_eq!(f.pressure(990.0), 0.0, "clamped below ρ0");
         let p = f.pressure(1010.0);

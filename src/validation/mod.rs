@@ -5,6 +5,7 @@
 
 pub mod dam_break;
 pub mod hydrostatic;
+pub mod taylor_green;
 
 use std::time::Instant;
 
@@ -15,6 +16,7 @@ use crate::sim::{Vector, World};
 
 pub use dam_break::{Column, Curves, DamBreakScore};
 pub use hydrostatic::HydrostaticScore;
+pub use taylor_green::TaylorGreenScore;
 
 /// Which measurement a scene is scored by.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -23,6 +25,8 @@ pub enum Kind {
     Hydrostatic,
     /// Martin & Moyce's dam break, sampled every 1/fps after the first barrier's release.
     DamBreak,
+    /// The Taylor–Green vortex, its kinetic energy sampled every 1/fps from t = 0.
+    TaylorGreen,
 }
 
 /// The result of one validation run.
@@ -30,17 +34,19 @@ pub enum Kind {
 pub enum Outcome {
     Hydrostatic(HydrostaticScore),
     DamBreak(DamBreakScore, Curves),
+    TaylorGreen(TaylorGreenScore),
     /// The run stopped (the guard's message), or did not cover the data.
     Failed(String),
 }
 
 impl Outcome {
     /// The headline error of the case: pressure L2 (hydrostatic), front RMS with the fitted
-    /// shift (dam break); `None` for a failed run.
+    /// shift (dam break), relative decay-rate error (Taylor–Green); `None` for a failed run.
     pub fn error(&self) -> Option<f64> {
         match self {
             Outcome::Hydrostatic(s) => Some(s.pressure_l2),
             Outcome::DamBreak(s, _) => Some(s.front_shifted.rms),
+            Outcome::TaylorGreen(s) => Some(s.rate_error),
             Outcome::Failed(_) => None,
         }
     }
@@ -57,13 +63,13 @@ pub struct Run {
 }
 
 /// The characteristic length over the particle spacing: H/dx for a column at rest, a/dx for
-/// the dam break. `None` if the scene's first block has no spacing.
+/// the dam break, L/dx for the vortex. `None` if the scene's first block has no spacing.
 pub fn resolution(scene: &Scene, kind: Kind) -> Option<f64> {
     let b = scene.blocks.first()?;
     let Fill::Spacing(dx) = b.fill else { return None };
     let length = match kind {
         Kind::Hydrostatic => b.max[1] - b.min[1],
-        Kind::DamBreak => b.max[0] - b.min[0],
+        Kind::DamBreak | Kind::TaylorGreen => b.max[0] - b.min[0],
     };
     Some(f64::from(length / dx))
 }
@@ -99,11 +105,18 @@ pub fn at_resolution(scene: &Scene, kind: Kind, resolution: f64) -> Option<Scene
 pub fn with_solver(scene: &Scene, solver: Solver) -> Scene {
     let mut s = scene.clone();
     s.solver = solver;
-    s.world.walls = match solver {
-        Solver::Muller2003 => Walls::Reflect,
-        Solver::Wcsph => Walls::Particles,
+    s.world.walls = match (solver, s.world.walls) {
+        // A periodic box stays one (the seed model refuses it: see `supports`).
+        (_, Walls::Periodic) => Walls::Periodic,
+        (Solver::Muller2003, _) => Walls::Reflect,
+        (Solver::Wcsph, _) => Walls::Particles,
     };
     s
+}
+
+/// Whether `solver` can run `scene`'s boundaries: the seed model has no periodic box.
+pub fn supports(scene: &Scene, solver: Solver) -> bool {
+    !(solver == Solver::Muller2003 && scene.world.walls == Walls::Periodic)
 }
 
 /// Simulates `scene` to its end and scores it as `kind`.
@@ -134,6 +147,8 @@ fn run_in<V: Vector>(scene: &Scene, kind: Kind) -> Run {
     let mut curves = Curves::default();
     let mut next_sample = dam.map_or(f64::INFINITY, |(_, release)| release);
     let mut xy: Vec<[f32; 2]> = Vec::new();
+    let mut energy: Vec<(f64, f64)> = Vec::new();
+    let mut next_energy = if kind == Kind::TaylorGreen { 0.0 } else { f64::INFINITY };
     let mut wall_s = 0.0;
     let steps = scene.steps();
     let fail = |e: String, world: &World<V>, wall_s: f64| Run {
@@ -163,12 +178,28 @@ fn run_in<V: Vector>(scene: &Scene, kind: Kind) -> Run {
             curves.sample(&column, world.time() - release, &xy);
             next_sample += period;
         }
+        if world.time() >= next_energy - 1e-9 {
+            let view = world.view();
+            let e: f64 = (0..view.len()).map(|i| 0.5 * f64::from(view.velocity(i).length()).powi(2)).sum::<f64>();
+            // Every particle of the vortex has the same mass; E/m is enough for a rate.
+            energy.push((world.time(), e));
+            next_energy += period;
+        }
     }
     let outcome = match kind {
         Kind::DamBreak => match dam_break::score_run(&curves) {
             Some(s) => Outcome::DamBreak(s, curves),
             None => Outcome::Failed("the run did not cover the tabulated times".into()),
         },
+        Kind::TaylorGreen => {
+            let f = &scene.fluids[0];
+            let nu = f64::from(f.viscosity / f.rest_density);
+            let side = |a: usize| f64::from(scene.world.box_max[a] - scene.world.box_min[a]);
+            match taylor_green::score(&energy, nu, [side(0), side(1)]) {
+                Some(s) => Outcome::TaylorGreen(s),
+                None => Outcome::Failed("no energy samples to fit".into()),
+            }
+        }
         Kind::Hydrostatic => {
             if let Err(e) = world.update_forces() {
                 return fail(e.to_string(), &world, wall_s);

@@ -133,13 +133,14 @@ pub fn accuracy(opts: &AccuracyOptions) -> Result<String> {
             let series: Vec<Series> = SOLVERS
                 .iter()
                 .enumerate()
+                .filter(|(_, variant)| rows.iter().any(|r| r.case == case.label && r.solver == variant.name))
                 .map(|(k, variant)| {
                     let name = variant.name;
                     let mine: Vec<&Row> = rows.iter().filter(|r| r.case == case.label && r.solver == name).collect();
                     let ok: Vec<&&Row> = mine.iter().filter(|r| r.run.outcome.error().is_some()).collect();
                     Series {
                         name: if ok.is_empty() && !mine.is_empty() {
-                            format!("{name}: failed at every resolution")
+                            format!("{name} (all failed)")
                         } else {
                             name.to_owned()
                         },
@@ -282,6 +283,9 @@ fn report(rows: &[Row], quick: bool) -> String {
                 }
             };
             let _ = writeln!(md, "{head}{tail}");
+        }
+        if case.kind == Kind::TaylorGreen {
+            let _ = writeln!(md, "\nThe seed model has no periodic boxes; it is not run here.");
         }
         md.push('\n');
     }

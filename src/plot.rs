@@ -212,7 +212,9 @@ pub struct Series {
 pub fn log_log(title: &str, x_label: &str, y_label: &str, series: &[Series]) -> Chart {
     let (width, height) = (900u32, 480u32);
     let mut chart = Chart::new(width, height);
-    let (left, top, right, bottom) = (90.0f32, 60.0f32, 230.0f32, 70.0f32);
+    // The right margin holds the legend: swatch, gap, the longest name.
+    let legend = series.iter().map(|s| text_width(&s.name, 1)).fold(0.0f32, f32::max);
+    let (left, top, right, bottom) = (90.0f32, 60.0f32, (legend + 70.0).max(230.0), 70.0f32);
     let (pw, ph) = (width as f32 - left - right, height as f32 - top - bottom);
     let all: Vec<(f64, f64)> =
         series.iter().flat_map(|s| s.points.iter().copied()).filter(|&(x, y)| x > 0.0 && y > 0.0).collect();

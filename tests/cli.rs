@@ -167,6 +167,9 @@ fn refusals_exit_non_zero_before_simulating() {
     let o = liquidlight(&dir, &["render", "--out", "file/frames"]);
     assert_eq!(o.status.code(), Some(1));
     assert!(stderr(&o).contains("cannot create folder file/frames"), "{}", stderr(&o));
+    // The OS error is said once, not again as a cause of itself.
+    let os_error = stderr(&o).lines().filter(|l| l.contains("os error")).count();
+    assert_eq!(os_error, 1, "{}", stderr(&o));
     let o = liquidlight(&dir, &["render", "no_such_scene"]);
     assert_eq!(o.status.code(), Some(1));
     assert!(stderr(&o).contains("cannot read scene file no_such_scene"), "{}", stderr(&o));

@@ -1,4 +1,5 @@
-//! Encoding one dam-break frame (512², t = 2 s): PNG as written, and the GIF writer (palette
+//! Rendering and encoding one dam-break frame (512², t = 2 s): the render into a recycled
+//! buffer, PNG as written, and the GIF writer (palette
 //! lookup, changed rectangle, LZW) for a frame following another.
 
 use criterion::{Criterion, criterion_group, criterion_main};
@@ -23,6 +24,10 @@ fn encode(c: &mut Criterion) {
     }
     let t = world.time();
     let b = renderer.render(&world.view(), t, None);
+    let mut buffer = Some(b.rgb.clone());
+    c.bench_function("encode/render_512", |bench| {
+        bench.iter(|| buffer = Some(renderer.render(&world.view(), t, buffer.take()).rgb))
+    });
     let dir = std::env::temp_dir().join(format!("liquidlight-encode-bench-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     c.bench_function("encode/png_512", |bench| bench.iter(|| png::write(&dir.join("f.png"), &b).unwrap()));

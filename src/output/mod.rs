@@ -6,6 +6,7 @@
 mod atomic;
 pub mod csv;
 pub mod gif;
+mod lzw;
 pub mod png;
 
 use std::path::{Path, PathBuf};

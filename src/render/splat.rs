@@ -145,10 +145,10 @@ fn paint_disc(rows: &mut [u8], width: usize, row0: usize, nrows: usize, disc: &D
         for px in x0..x1 {
             let dx = px as f32 + 0.5 - disc.x;
             let d2 = dx * dx + dy2;
-            let cover = if d2 <= inner2 { full } else { ((reach - d2.sqrt()).clamp(0.0, 1.0) * alpha) as i32 };
-            if cover == 0 {
-                continue;
-            }
+            // Branch-free: both coverages are computed and one is selected; a zero coverage
+            // blends to the same pixel, so edge pixels need no test either.
+            let edge = ((reach - d2.sqrt()).clamp(0.0, 1.0) * alpha) as i32;
+            let cover = if d2 <= inner2 { full } else { edge };
             let p = &mut row[px * 3..px * 3 + 3];
             for c in 0..3 {
                 let dst = i32::from(p[c]);

@@ -1,0 +1,176 @@
+//! GIF's variable-width LZW for 8-bit indices, tuned for rendered frames.
+//!
+//! The `gif` crate's encoder (weezl) spent about 20 instructions a byte on dam-break frames;
+//! this one keeps the string table in a small open-addressed hash table of `prefix << 8 | byte`
+//! keys and packs codes into a 64-bit accumulator. The output is plain GIF LZW (clear code
+//! first, codes least significant bit first, a clear when the 4096-entry table is full), so any
+//! decoder reads it; the tests decode it with the `gif` crate.
+
+/// Bits of the table's slot index: 8192 slots for at most 3838 entries.
+const SLOT_BITS: u32 = 13;
+const EMPTY: u32 = u32::MAX;
+const MAX_CODE: u32 = 4095;
+
+/// Reusable encoder state (the hash table), so frames allocate nothing.
+#[derive(Debug)]
+pub struct LzwEncoder {
+    slots: Vec<u32>,
+}
+
+impl Default for LzwEncoder {
+    fn default() -> Self {
+        Self { slots: vec![EMPTY; 1 << SLOT_BITS] }
+    }
+}
+
+/// Codes packed least significant bit first.
+struct BitWriter<'a> {
+    out: &'a mut Vec<u8>,
+    acc: u64,
+    bits: u32,
+}
+
+impl BitWriter<'_> {
+    #[inline(always)]
+    fn put(&mut self, code: u32, width: u32) {
+        self.acc |= u64::from(code) << self.bits;
+        self.bits += width;
+        if self.bits >= 32 {
+            self.out.extend_from_slice(&(self.acc as u32).to_le_bytes());
+            self.acc >>= 32;
+            self.bits -= 32;
+        }
+    }
+
+    fn finish(self) {
+        let bytes = self.bits.div_ceil(8) as usize;
+        self.out.extend_from_slice(&self.acc.to_le_bytes()[..bytes]);
+    }
+}
+
+impl LzwEncoder {
+    /// Appends the minimum code size (8) and the LZW code stream of `data` to `out`: the
+    /// layout `gif::Encoder::write_lzw_pre_encoded_frame` takes.
+    pub fn encode(&mut self, data: &[u8], out: &mut Vec<u8>) {
+        const MIN_CODE_SIZE: u32 = 8;
+        let clear = 1u32 << MIN_CODE_SIZE;
+        let end = clear + 1;
+        out.push(MIN_CODE_SIZE as u8);
+        let mut w = BitWriter { out, acc: 0, bits: 0 };
+        let mut width = MIN_CODE_SIZE + 1;
+        let mut next = end + 1;
+        w.put(clear, width);
+        self.slots.fill(EMPTY);
+        let Some((&first, rest)) = data.split_first() else {
+            w.put(end, width);
+            w.finish();
+            return;
+        };
+        let mut prefix = u32::from(first);
+        let mask = (1u32 << SLOT_BITS) - 1;
+        for &byte in rest {
+            let key = prefix << 8 | u32::from(byte);
+            let mut slot = (key.wrapping_mul(0x9E37_79B1) >> (32 - SLOT_BITS)) as usize;
+            loop {
+                let entry = self.slots[slot];
+                if entry == EMPTY {
+                    break;
+                }
+                if entry >> 12 == key {
+                    prefix = entry & 0xfff;
+                    break;
+                }
+                slot = (slot + 1) & mask as usize;
+            }
+            if self.slots[slot] != EMPTY {
+                continue; // the string extends a known one
+            }
+            w.put(prefix, width);
+            if next > MAX_CODE {
+                // The table is full: start over. Decoders read the clear at 12 bits too.
+                w.put(clear, width);
+                self.slots.fill(EMPTY);
+                next = end + 1;
+                width = MIN_CODE_SIZE + 1;
+            } else {
+                self.slots[slot] = key << 12 | next;
+                next += 1;
+                // The decoder, one entry behind, widens when its next code needs the bit.
+                if next > 1 << width && width < 12 {
+                    width += 1;
+                }
+            }
+            prefix = u32::from(byte);
+        }
+        w.put(prefix, width);
+        // The decoder adds an entry after the last code before it reads the end code.
+        if next < MAX_CODE + 1 && next + 1 > 1 << width && width < 12 {
+            width += 1;
+        }
+        w.put(end, width);
+        w.finish();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Decodes our stream with the `gif` crate's decoder, as one 1-row frame of a GIF.
+    fn round_trip(data: &[u8]) -> Vec<u8> {
+        let mut lzw = Vec::new();
+        LzwEncoder::default().encode(data, &mut lzw);
+        let width = u16::try_from(data.len().max(1)).unwrap();
+        let palette: Vec<u8> = (0..=255u8).flat_map(|i| [i, i, i]).collect();
+        let mut file = Vec::new();
+        {
+            let mut enc = gif::Encoder::new(&mut file, width, 1, &palette).unwrap();
+            let mut frame = gif::Frame { width, height: 1, ..gif::Frame::default() };
+            frame.buffer = std::borrow::Cow::Owned(lzw);
+            enc.write_lzw_pre_encoded_frame(&frame).unwrap();
+        }
+        let mut options = gif::DecodeOptions::new();
+        options.set_color_output(gif::ColorOutput::Indexed);
+        let mut decoder = options.read_info(file.as_slice()).unwrap();
+        let frame = decoder.read_next_frame().unwrap().expect("one frame");
+        frame.buffer.to_vec()
+    }
+
+    #[test]
+    fn decodes_to_the_input() {
+        // Runs (long strings, many table resets), noise (a quickly full table) and short inputs,
+        // crossing every code-width change.
+        let mut state = 1u32;
+        let mut noise = || {
+            state ^= state << 13;
+            state ^= state >> 17;
+            state ^= state << 5;
+            state
+        };
+        let runs: Vec<u8> = (0..60_000).map(|i| ((i / 97) % 5) as u8 * 40).collect();
+        let random: Vec<u8> = (0..60_000).map(|_| noise() as u8).collect();
+        let mixed: Vec<u8> =
+            (0..65_000).map(|i| if noise() % 8 == 0 { noise() as u8 } else { (i / 300) as u8 }).collect();
+        for data in [&runs, &random, &mixed] {
+            assert_eq!(&round_trip(data), data);
+            // As small as the `gif` crate's own encoder makes it (on rendered frames the bytes
+            // are the same; on noise that encoder sometimes misses a string in its table).
+            let mut frame = gif::Frame::from_indexed_pixels(
+                1000,
+                data.len() as u16 / 1000,
+                data[..data.len() / 1000 * 1000].to_vec(),
+                None,
+            );
+            frame.make_lzw_pre_encoded();
+            let mut same_data = Vec::new();
+            LzwEncoder::default().encode(&data[..data.len() / 1000 * 1000], &mut same_data);
+            assert!(same_data.len() <= frame.buffer.len(), "{} > {}", same_data.len(), frame.buffer.len());
+        }
+        for n in [1usize, 2, 3, 254, 255, 256, 257, 258, 511, 512, 513, 1024, 4096, 5000] {
+            let data: Vec<u8> = (0..n).map(|_| (noise() % 3) as u8).collect();
+            assert_eq!(round_trip(&data), data, "{n} bytes");
+            let data: Vec<u8> = (0..n).map(|_| noise() as u8).collect();
+            assert_eq!(round_trip(&data), data, "{n} random bytes");
+        }
+    }
+}

@@ -5,7 +5,7 @@
 //! - [`scene`]: TOML scene files, parsed and validated, errors located by line and key;
 //! - [`sim`]: the SPH core, generic over 2D and 3D ([`sim::World`] is the facade);
 //! - [`render`]: camera, colour maps and the disc splatter;
-//! - [`output`]: PNG, GIF and CSV writers on their own thread;
+//! - [`output`]: PNG, GIF and CSV writers, run as jobs in the thread pool beside the simulation;
 //! - [`pipeline`]: one render job end to end; [`cli`]: the command line over it;
 //!   [`bench`]: benchmarks (speed, stability, accuracy) and [`plot`], the charts they draw;
 //! - [`validation`]: the validation cases' metrics (experiment and exact solutions).

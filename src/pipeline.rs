@@ -1,13 +1,13 @@
 //! One render job, scene to files: simulate, take a frame every 1/fps simulated seconds, render
 //! it only if an image output wants it, dump it only if a CSV output wants it, and hand the
-//! results to the output thread.
+//! results to the output queue.
 
 use std::time::Instant;
 
 use glam::{Vec2, Vec3};
 
 use crate::output::gif::FrameColours;
-use crate::output::{Dump, OutputError, OutputPlan, OutputStats, OutputThread};
+use crate::output::{Dump, OutputError, OutputPlan, OutputQueue, OutputStats};
 use crate::render::Renderer;
 use crate::scene::Scene;
 use crate::sim::{ParticleView, PhaseTimes, Unstable, Vector, World};
@@ -39,7 +39,7 @@ pub struct Summary {
     pub simulate_s: f64,
     /// Seconds spent rendering frames and preparing dumps on the main thread.
     pub render_s: f64,
-    /// Seconds the main thread waited for the output thread (its queue was full).
+    /// Seconds the main thread waited for the output queue (it was full).
     pub queue_wait_s: f64,
     pub output: OutputStats,
     /// The simulation's own split of `simulate_s`.
@@ -114,8 +114,7 @@ fn run_in<V: Vector>(scene: &Scene, plan: &OutputPlan, progress: &dyn Progress) 
     let colours = renderer
         .as_ref()
         .map_or(FrameColours { background: scene.render.background, drawn: None }, Renderer::frame_colours);
-    let mut out =
-        OutputThread::spawn(plan.clone(), scene.render.fps, (scene.render.width, scene.render.height), colours);
+    let mut out = OutputQueue::new(plan.clone(), scene.render.fps, (scene.render.width, scene.render.height), colours)?;
     let (steps, frames) = (scene.steps(), scene.frame_count());
     let adaptive = scene.time.adaptive.is_some();
     let duration = scene.time.duration;

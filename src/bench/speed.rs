@@ -115,7 +115,7 @@ pub fn speed(opts: &SpeedOptions) -> Result<String> {
         out.push('\n');
     }
     if !frame_cost.is_empty() {
-        out.push_str("\n| scene | wall with PNG + GIF | wall, no frames | frames' share of the wall time | render (main thread) | PNG | GIF (output thread) |\n|---|---|---|---|---|---|---|\n");
+        out.push_str("\n| scene | wall with PNG + GIF | wall, no frames | frames' share of the wall time | render (in the step loop) | PNG | GIF (pool jobs) |\n|---|---|---|---|---|---|---|\n");
         for (scene, with, without) in &frame_cost {
             if let (Some(w), Some(n)) = (with, without) {
                 out.push_str(&format!(
@@ -140,7 +140,7 @@ pub fn speed(opts: &SpeedOptions) -> Result<String> {
     out.push_str(
         "\nparticle-steps/s: particles × steps / process wall time. ns per pair: simulation time per \
          neighbour pair (r < h), all threads together. Shares: of the process wall time; encoding runs \
-         on its own thread, beside the simulation. Peak RSS: the process's VmHWM. Frames' share: \
+         as jobs in the simulation's thread pool. Peak RSS: the process's VmHWM. Frames' share: \
          1 − (wall without frames) / (wall with them): the wall time rendering and encoding add.\n",
     );
     Ok(out)

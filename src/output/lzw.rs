@@ -153,8 +153,8 @@ mod tests {
             (0..65_000).map(|i| if noise() % 8 == 0 { noise() as u8 } else { (i / 300) as u8 }).collect();
         for data in [&runs, &random, &mixed] {
             assert_eq!(&round_trip(data), data);
-            // As small as the `gif` crate's own encoder makes it (on rendered frames the bytes
-            // are the same; on noise that encoder sometimes misses a string in its table).
+            // No larger than the `gif` crate's own encoder makes it (that encoder now and then
+            // misses a string in its table, so ours is at times a little smaller).
             let mut frame = gif::Frame::from_indexed_pixels(
                 1000,
                 data.len() as u16 / 1000,

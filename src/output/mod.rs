@@ -1,7 +1,7 @@
 //! Writing results: PNG frames, an animated GIF, CSV particle dumps. Every file is written under
 //! a temporary name and renamed when complete, so an interrupted run never leaves a truncated
-//! file. Encoding runs on its own thread behind a bounded queue ([`OutputThread`]), so the
-//! simulation goes on while frames are compressed and memory stays flat.
+//! file. Encoding runs as jobs in the simulation's thread pool behind a bounded queue
+//! ([`OutputQueue`]), so the simulation goes on while frames are compressed and memory stays flat.
 
 mod atomic;
 pub mod csv;
@@ -9,9 +9,9 @@ pub mod gif;
 mod lzw;
 pub mod png;
 
+use std::collections::VecDeque;
 use std::path::{Path, PathBuf};
-use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
-use std::thread::JoinHandle;
+use std::sync::{Arc, Mutex};
 
 use crate::render::Image;
 
@@ -116,13 +116,13 @@ enum Job {
     Dump(u64, Dump),
 }
 
-/// What the output thread wrote.
+/// What the output queue wrote.
 #[derive(Debug, Default, Clone, Copy)]
 pub struct OutputStats {
     pub pngs: u64,
     pub gif_frames: u64,
     pub dumps: u64,
-    /// Seconds the thread spent encoding and writing.
+    /// Seconds spent encoding and writing.
     pub busy_s: f64,
     /// Of which: PNG frames, GIF frames (quantising and compressing), CSV dumps.
     pub png_s: f64,
@@ -130,31 +130,60 @@ pub struct OutputStats {
     pub csv_s: f64,
 }
 
-/// The encoder thread and the queue that feeds it.
-pub struct OutputThread {
-    tx: Option<SyncSender<Job>>,
-    handle: Option<JoinHandle<Result<OutputStats, OutputError>>>,
-    /// Frame buffers the thread is done with, for the renderer to draw into again.
-    spare: Receiver<Vec<u8>>,
+/// Frames and dumps waiting to be written, and the writers, shared with the pool's jobs.
+struct Shared {
+    queue: Mutex<Queue>,
+    writers: Mutex<Writers>,
 }
 
-impl OutputThread {
-    /// Starts the thread; `fps` sets the GIF frame delays, `size` its dimensions and `colours`
-    /// its palette.
-    pub fn spawn(plan: OutputPlan, fps: f64, size: (u32, u32), colours: gif::FrameColours) -> Self {
-        // Two frames in flight: enough to overlap encoding with simulation, little memory.
-        let (tx, rx) = sync_channel(2);
-        let (spare_tx, spare) = sync_channel(4);
-        let handle = std::thread::Builder::new()
-            .name("liquidlight-output".into())
-            .spawn(move || writer_loop(rx, spare_tx, plan, fps, size, colours))
-            .expect("cannot start the output thread");
-        Self { tx: Some(tx), handle: Some(handle), spare }
+#[derive(Default)]
+struct Queue {
+    jobs: VecDeque<Job>,
+    /// A job is in the pool (or running) to write the next entry of `jobs`.
+    scheduled: bool,
+    error: Option<OutputError>,
+    /// Frame buffers already written, for the renderer to draw into again.
+    spare: Vec<Vec<u8>>,
+}
+
+struct Writers {
+    plan: OutputPlan,
+    gif: Option<gif::GifWriter>,
+    stats: OutputStats,
+}
+
+/// Jobs queued before the renderer waits: two frames in flight overlap encoding with the
+/// simulation and keep memory flat.
+const QUEUE_LIMIT: usize = 2;
+/// Spare frame buffers kept for reuse.
+const SPARE_LIMIT: usize = 4;
+
+/// Writes frames and dumps in order, as jobs in the current rayon pool, one at a time.
+///
+/// Encoding shares the simulation's threads instead of running on a thread of its own: on a
+/// two-core machine a third busy thread preempts a simulation worker, and every parallel pass
+/// of the step then waits for it. A pool worker that takes an encoding job simply leaves the
+/// step's other pieces to the rest (measured on the dam break: the step ran 1.6 times slower
+/// beside a separate encoder thread). Each job writes one entry and schedules the next, so a
+/// thread that picks one up while waiting in the step is held for one frame at most.
+pub struct OutputQueue {
+    shared: Arc<Shared>,
+}
+
+impl OutputQueue {
+    /// `fps` sets the GIF frame delays, `size` its dimensions and `colours` its palette.
+    pub fn new(plan: OutputPlan, fps: f64, size: (u32, u32), colours: gif::FrameColours) -> Result<Self, OutputError> {
+        let gif = match &plan.gif {
+            Some(path) => Some(gif::GifWriter::create(path, size.0, size.1, fps, colours)?),
+            None => None,
+        };
+        let writers = Writers { plan, gif, stats: OutputStats::default() };
+        Ok(Self { shared: Arc::new(Shared { queue: Mutex::default(), writers: Mutex::new(writers) }) })
     }
 
-    /// A frame buffer to render into again, if the thread has one to spare.
+    /// A frame buffer to render into again, if one has been written.
     pub fn spare_buffer(&self) -> Option<Vec<u8>> {
-        self.spare.try_recv().ok()
+        lock(&self.shared.queue).spare.pop()
     }
 
     pub fn frame(&mut self, index: u64, image: Image) -> Result<(), OutputError> {
@@ -166,90 +195,131 @@ impl OutputThread {
     }
 
     fn send(&mut self, job: Job) -> Result<(), OutputError> {
-        if let Some(Ok(())) = self.tx.as_ref().map(|tx| tx.send(job)) {
-            return Ok(());
+        {
+            let mut q = lock(&self.shared.queue);
+            if let Some(e) = q.error.take() {
+                return Err(e);
+            }
+            q.jobs.push_back(job);
+            if !q.scheduled {
+                q.scheduled = true;
+                schedule(&self.shared);
+            }
         }
-        // The thread has stopped, which it only does on an error: report that error.
-        drop(self.tx.take());
-        let result = match self.handle.take().map(|h| h.join()) {
-            Some(Ok(result)) => result,
-            Some(Err(panic)) => std::panic::resume_unwind(panic),
-            None => Ok(OutputStats::default()),
-        };
-        Err(result.err().unwrap_or_else(|| {
-            OutputError::new("output thread stopped", Path::new("."), std::io::Error::other("no error reported"))
-        }))
+        self.wait_until(|q| q.jobs.len() <= QUEUE_LIMIT)
+    }
+
+    /// Runs pool jobs (with one thread, the writes themselves) until `done` holds or a write fails.
+    fn wait_until(&self, done: impl Fn(&Queue) -> bool) -> Result<(), OutputError> {
+        loop {
+            {
+                let mut q = lock(&self.shared.queue);
+                if let Some(e) = q.error.take() {
+                    return Err(e);
+                }
+                if done(&q) {
+                    return Ok(());
+                }
+            }
+            match rayon::yield_now() {
+                Some(rayon::Yield::Executed) => {}
+                _ => std::thread::sleep(std::time::Duration::from_micros(50)),
+            }
+        }
     }
 
     /// Waits for everything queued to be written, finalises the GIF, and reports.
-    pub fn finish(mut self) -> Result<OutputStats, OutputError> {
-        drop(self.tx.take());
-        match self.handle.take().map(|h| h.join()) {
-            Some(Ok(result)) => result,
-            Some(Err(panic)) => std::panic::resume_unwind(panic),
-            None => Ok(OutputStats::default()),
+    pub fn finish(self) -> Result<OutputStats, OutputError> {
+        self.wait_until(|q| q.jobs.is_empty() && !q.scheduled)?;
+        let mut w = lock(&self.shared.writers);
+        let start = std::time::Instant::now();
+        if let Some(g) = w.gif.take() {
+            g.finish()?;
         }
+        w.stats.busy_s += start.elapsed().as_secs_f64();
+        Ok(w.stats)
     }
 }
 
-impl Drop for OutputThread {
+impl Drop for OutputQueue {
+    /// Dropped without `finish` (a run ending in an error): nothing more is written, and the
+    /// job in progress ends before the queue goes.
     fn drop(&mut self) {
-        drop(self.tx.take());
-        if let Some(h) = self.handle.take() {
-            let _ = h.join();
-        }
+        lock(&self.shared.queue).jobs.clear();
+        let _ = self.wait_until(|q| !q.scheduled);
     }
 }
 
-fn writer_loop(
-    rx: Receiver<Job>,
-    spare: SyncSender<Vec<u8>>,
-    plan: OutputPlan,
-    fps: f64,
-    size: (u32, u32),
-    colours: gif::FrameColours,
-) -> Result<OutputStats, OutputError> {
-    let mut stats = OutputStats::default();
-    let mut gif = match &plan.gif {
-        Some(path) => Some(gif::GifWriter::create(path, size.0, size.1, fps, colours)?),
-        None => None,
-    };
-    for job in rx {
-        let start = std::time::Instant::now();
-        match job {
-            Job::Frame(index, image) => {
-                if let Some(dir) = &plan.png_dir {
-                    let t = std::time::Instant::now();
-                    png::write(&dir.join(frame_name(index, "png")), &image)?;
-                    stats.pngs += 1;
-                    stats.png_s += t.elapsed().as_secs_f64();
+/// Locks, ignoring poisoning: a panic elsewhere is reported by its own thread.
+fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
+/// Queues a pool job that writes the oldest entry, then schedules the next if there is one.
+fn schedule(shared: &Arc<Shared>) {
+    let shared = Arc::clone(shared);
+    rayon::spawn_fifo(move || {
+        let job = lock(&shared.queue).jobs.pop_front();
+        let Some(job) = job else {
+            lock(&shared.queue).scheduled = false;
+            return;
+        };
+        let written = write_job(&mut lock(&shared.writers), job);
+        let mut q = lock(&shared.queue);
+        match written {
+            Ok(buffer) => {
+                if let Some(b) = buffer
+                    && q.spare.len() < SPARE_LIMIT
+                {
+                    q.spare.push(b);
                 }
-                if let Some(g) = gif.as_mut() {
-                    let t = std::time::Instant::now();
-                    g.add_frame(&image)?;
-                    stats.gif_frames += 1;
-                    stats.gif_s += t.elapsed().as_secs_f64();
+                if q.jobs.is_empty() {
+                    q.scheduled = false;
+                } else {
+                    schedule(&shared);
                 }
-                // Back to the renderer; if it has enough spares already, just drop it.
-                let _ = spare.try_send(image.rgb);
             }
-            Job::Dump(index, dump) => {
-                if let Some(dir) = &plan.csv_dir {
-                    let t = std::time::Instant::now();
-                    csv::write(&dir.join(frame_name(index, "csv")), &dump)?;
-                    stats.dumps += 1;
-                    stats.csv_s += t.elapsed().as_secs_f64();
-                }
+            Err(e) => {
+                // Nothing after a failed write is written; the renderer hears of it next.
+                q.error = Some(e);
+                q.jobs.clear();
+                q.scheduled = false;
             }
         }
-        stats.busy_s += start.elapsed().as_secs_f64();
-    }
-    if let Some(g) = gif {
-        let start = std::time::Instant::now();
-        g.finish()?;
-        stats.busy_s += start.elapsed().as_secs_f64();
-    }
-    Ok(stats)
+    });
+}
+
+/// Writes one frame or dump; hands back the frame's buffer.
+fn write_job(w: &mut Writers, job: Job) -> Result<Option<Vec<u8>>, OutputError> {
+    let start = std::time::Instant::now();
+    let buffer = match job {
+        Job::Frame(index, image) => {
+            if let Some(dir) = &w.plan.png_dir {
+                let t = std::time::Instant::now();
+                png::write(&dir.join(frame_name(index, "png")), &image)?;
+                w.stats.pngs += 1;
+                w.stats.png_s += t.elapsed().as_secs_f64();
+            }
+            if let Some(g) = w.gif.as_mut() {
+                let t = std::time::Instant::now();
+                g.add_frame(&image)?;
+                w.stats.gif_frames += 1;
+                w.stats.gif_s += t.elapsed().as_secs_f64();
+            }
+            Some(image.rgb)
+        }
+        Job::Dump(index, dump) => {
+            if let Some(dir) = &w.plan.csv_dir {
+                let t = std::time::Instant::now();
+                csv::write(&dir.join(frame_name(index, "csv")), &dump)?;
+                w.stats.dumps += 1;
+                w.stats.csv_s += t.elapsed().as_secs_f64();
+            }
+            None
+        }
+    };
+    w.stats.busy_s += start.elapsed().as_secs_f64();
+    Ok(buffer)
 }
 
 /// The `frame_*.EXT` files in `dir` (none if it does not exist).

@@ -82,7 +82,7 @@ impl Splatter {
         }
         let (band_start, items) = (&self.band_start, &self.items);
         match style {
-            Style::Flat => rgb.par_chunks_mut(BAND * width * 3).enumerate().for_each(|(b, rows)| {
+            Style::Flat => rgb.par_chunks_mut(BAND * width * 3).with_max_len(1).enumerate().for_each(|(b, rows)| {
                 let row0 = b * BAND;
                 let nrows = rows.len() / (width * 3);
                 for &i in &items[band_start[b] as usize..band_start[b + 1] as usize] {

@@ -8,7 +8,16 @@ use liquidlight::scene::{Scene, Solver, builtin};
 use liquidlight::validation::{self, Kind, Outcome, Run};
 
 fn case(name: &str, kind: Kind, solver: Solver, resolution: f64) -> Run {
-    let scene = Scene::parse(builtin(name).expect("shipped").text, name).expect("valid");
+    adaptive_case(name, kind, solver, resolution, None)
+}
+
+/// With `cfl`, the run takes adaptive steps of at most ten times the scene's fixed dt.
+fn adaptive_case(name: &str, kind: Kind, solver: Solver, resolution: f64, cfl: Option<f32>) -> Run {
+    let mut scene = Scene::parse(builtin(name).expect("shipped").text, name).expect("valid");
+    if let Some(cfl) = cfl {
+        scene.time.dt *= 10.0;
+        scene.time.adaptive = Some(cfl);
+    }
     let scene = validation::at_resolution(&validation::with_solver(&scene, solver), kind, resolution).expect("spacing");
     validation::run(&scene, kind)
 }
@@ -80,6 +89,17 @@ fn dam_break_wcsph_follows_martin_and_moyce_at_a_over_dx_20() {
     assert!(s.front.rms <= 0.25 && s.front.rms >= s.front_shifted.rms, "{s:?}");
 }
 
+/// Adaptive steps at CFL 0.4 (4× the fixed dt of the scene) keep the same accuracy: the
+/// benchmark's fixed-step figures at a/dx = 20 are 0.052 (shifted front) and 0.027 (height);
+/// measured adaptive 0.052 and 0.027 in 3931 steps against 15 500. The bounds allow 10 % more.
+#[test]
+fn adaptive_steps_keep_the_dam_break_accuracy_in_a_quarter_of_the_steps() {
+    let run = adaptive_case("validation/dam_break_2d", Kind::DamBreak, Solver::Wcsph, 20.0, Some(0.4));
+    let Outcome::DamBreak(s, _) = &run.outcome else { panic!("{:?}", run.outcome) };
+    assert!(s.front_shifted.rms <= 0.057 && s.height.rms <= 0.030, "{s:?}");
+    assert!(run.steps < 15_500 / 3, "{} steps", run.steps);
+}
+
 /// RMS difference of two front curves at the times of the first.
 fn curve_gap(a: &[(f64, f64)], b: &[(f64, f64)]) -> f64 {
     let score = validation::dam_break::score(b, a, 0.0).expect("overlap");
@@ -116,6 +136,18 @@ fn taylor_green_decays_near_the_exact_rate_at_l_over_dx_25() {
     assert!(s.rate_error <= 0.15, "{s:?}");
     // Too fast, never too slow: numerical dissipation adds to the viscosity.
     assert!(s.rate > s.exact_rate, "{s:?}");
+}
+
+/// WCSPH's default adaptive CFL (0.125) keeps the vortex stable and as accurate (measured 9.8 %
+/// at L/dx = 25, 8.0 % at 50, in 28 % fewer steps); at CFL 0.2 it blows up.
+#[test]
+fn adaptive_steps_at_the_default_cfl_keep_the_vortex() {
+    let scene = Scene::parse("dimensions = 2\nsolver = \"wcsph\"\n[time]\ndt = 1e-3\nduration = 1.0\nadaptive = true\n[world]\ngravity = [0.0, 0.0]\nbox_min = [0.0, 0.0]\nbox_max = [1.0, 1.0]\nwalls = \"periodic\"\n[[fluid]]\nname = \"w\"\nh = 0.1\nrest_density = 1.0\nstiffness = 1.0\nviscosity = 0.0\nparticle_mass = 0.001\n[[block]]\nfluid = \"w\"\nmin = [0.0, 0.0]\nmax = [1.0, 1.0]\nspacing = 0.05\n", "default-cfl").expect("valid");
+    assert_eq!(scene.time.adaptive, Some(0.125), "the default for wcsph");
+    let run = adaptive_case("validation/taylor_green_2d", Kind::TaylorGreen, Solver::Wcsph, 25.0, Some(0.125));
+    let Outcome::TaylorGreen(s) = &run.outcome else { panic!("{:?}", run.outcome) };
+    assert!(s.rate_error <= 0.15 && s.rate > s.exact_rate, "{s:?}");
+    assert!(run.steps < 1000, "{} steps, fixed takes 1000", run.steps);
 }
 
 /// Convergence: the decay-rate error falls with resolution (10.6 % at 25, 8.3 % at 50).

@@ -67,6 +67,19 @@ pub enum Solver {
     Wcsph,
 }
 
+impl Solver {
+    /// The CFL number of adaptive steps when the scene gives none, and of the step the guard
+    /// suggests. WCSPH's is the classic dt ≤ 0.25 h_s / c0 at the smoothing length h_s = h/2:
+    /// its Taylor–Green vortex (no artificial viscosity) blows up at 0.2. The seed model's
+    /// thesis scenes are stable at 0.4 (docs/validation.md).
+    pub fn default_cfl(self) -> f32 {
+        match self {
+            Solver::Muller2003 => 0.4,
+            Solver::Wcsph => 0.125,
+        }
+    }
+}
+
 /// How the box's walls act on the fluid.
 #[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
 #[serde(rename_all = "snake_case")]

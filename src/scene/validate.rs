@@ -237,7 +237,7 @@ impl Checker {
             dt,
             duration: f64::from(duration),
             integrator: t.integrator.unwrap_or(Integrator::Leapfrog),
-            adaptive: (t.adaptive == Some(true)).then(|| cfl.unwrap_or(0.4)),
+            adaptive: (t.adaptive == Some(true)).then(|| cfl.unwrap_or(solver.default_cfl())),
         };
         let render = self.render(&raw.render, dim, &fluids, &blocks, &world, &time);
 

@@ -157,6 +157,8 @@ pub struct World<V: Vector> {
     scheme: Integrator,
     /// CFL number of adaptive stepping.
     adaptive: Option<f32>,
+    /// The solver's CFL number, for the step the guard suggests in a fixed-step run.
+    default_cfl: f32,
     /// Simulated time: step × dt for a fixed step (exact), the running sum when adaptive.
     time: f64,
     /// The step taken last (leap-frog needs it for the reported velocity and the next kick).
@@ -482,6 +484,7 @@ impl<V: Vector> World<V> {
             single_fluid: scene.fluids.len() == 1,
             scheme: scene.time.integrator,
             adaptive: scene.time.adaptive,
+            default_cfl: scene.solver.default_cfl(),
             time: 0.0,
             last_dt: scene.time.dt,
             guard: Guard::default(),
@@ -522,7 +525,7 @@ impl<V: Vector> World<V> {
     /// (0.4 by default).
     pub fn stable_dt(&self) -> f32 {
         let h = self.h;
-        let cfl = self.adaptive.unwrap_or(0.4);
+        let cfl = self.adaptive.unwrap_or(self.default_cfl);
         let mut dt = self.dt;
         let signal = self.sound_speed + self.max_speed;
         if signal > 0.0 {

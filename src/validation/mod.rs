@@ -151,21 +151,37 @@ fn run_in<V: Vector>(scene: &Scene, kind: Kind) -> Run {
     let mut next_energy = if kind == Kind::TaylorGreen { 0.0 } else { f64::INFINITY };
     let mut wall_s = 0.0;
     let steps = scene.steps();
+    let adaptive = scene.time.adaptive.is_some();
+    let duration = scene.time.duration;
     let fail = |e: String, world: &World<V>, wall_s: f64| Run {
         particles,
         steps: world.step_index(),
         wall_s,
         outcome: Outcome::Failed(e),
     };
-    for n in 0..=steps {
-        if n > 0 {
+    // Fixed steps: `steps` of dt. Adaptive steps: the CFL step, cut to land on the next
+    // sample time and on the end.
+    let mut first = true;
+    loop {
+        if !first {
+            let done = if adaptive { world.time() >= duration - 1e-9 * duration } else { world.step_index() >= steps };
+            if done {
+                break;
+            }
             let t0 = Instant::now();
-            let stepped = world.step();
+            let stepped = if adaptive {
+                let target = next_sample.min(next_energy).min(duration);
+                let dt = world.stable_dt().min((target - world.time()) as f32);
+                world.step_by(dt)
+            } else {
+                world.step()
+            };
             wall_s += t0.elapsed().as_secs_f64();
             if let Err(e) = stepped {
                 return fail(e.to_string(), &world, wall_s);
             }
         }
+        first = false;
         if let Some((column, release)) = dam
             && world.time() >= next_sample - 1e-9
         {

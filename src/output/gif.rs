@@ -106,13 +106,11 @@ impl GifWriter {
         let lut: &[u8; LUT_CELLS] = self.lut.as_slice().try_into().expect("the table has one entry per cell");
         let background = self.colours.background;
         let background_index = lut[lut_index(background[0], background[1], background[2])];
-        self.indices.clear();
-        self.indices.extend(
-            image
-                .rgb
-                .chunks_exact(3)
-                .map(|p| if p == background { background_index } else { lut[lut_index(p[0], p[1], p[2])] }),
-        );
+        self.indices.resize(image.rgb.len() / 3, 0);
+        for (dst, p) in self.indices.iter_mut().zip(image.rgb.chunks_exact(3)) {
+            let (r, g, b) = (p[0], p[1], p[2]);
+            *dst = if [r, g, b] == background { background_index } else { lut[lut_index(r, g, b)] };
+        }
         let (w, h) = (usize::from(self.width), usize::from(self.height));
         let mut frame = gif::Frame { transparent: Some(TRANSPARENT), ..gif::Frame::default() };
         self.lzw_out.clear();

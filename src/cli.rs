@@ -389,6 +389,7 @@ fn summary_json(s: &pipeline::Summary) -> serde_json::Value {
         "render_s": s.render_s,
         "queue_wait_s": s.queue_wait_s,
         "encode_s": s.output.busy_s,
+        "draw_s": s.output.draw_s,
         "png_s": s.output.png_s,
         "gif_s": s.output.gif_s,
         "csv_s": s.output.csv_s,

@@ -37,7 +37,7 @@ pub struct Summary {
     pub wall_s: f64,
     /// Seconds spent stepping the simulation (grid, density, forces, integration).
     pub simulate_s: f64,
-    /// Seconds spent rendering frames and preparing dumps on the main thread.
+    /// Seconds spent in the step loop preparing frames (drawing them, for surfaces) and dumps.
     pub render_s: f64,
     /// Seconds the main thread waited for the output queue (it was full).
     pub queue_wait_s: f64,
@@ -141,10 +141,17 @@ fn run_in<V: Vector>(scene: &Scene, plan: &OutputPlan, progress: &dyn Progress) 
             let time = world.time();
             let view = world.view();
             if let Some(r) = renderer.as_mut() {
+                // Particle frames are drawn by the output queue beside the next steps; surface
+                // frames need the particles' field, so they are drawn here.
                 let t1 = Instant::now();
-                let image = r.render(&view, time, out.spare_buffer());
+                let draft = r.prepare(&view, time);
+                let image = draft.is_none().then(|| r.render(&view, time, out.spare_buffer()));
                 let t2 = Instant::now();
-                out.frame(next_frame, image)?;
+                if let Some(draft) = draft {
+                    out.draft(next_frame, draft)?;
+                } else if let Some(image) = image {
+                    out.frame(next_frame, image)?;
+                }
                 summary.render_s += (t2 - t1).as_secs_f64();
                 summary.queue_wait_s += t2.elapsed().as_secs_f64();
             }

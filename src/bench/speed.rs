@@ -115,15 +115,16 @@ pub fn speed(opts: &SpeedOptions) -> Result<String> {
         out.push('\n');
     }
     if !frame_cost.is_empty() {
-        out.push_str("\n| scene | wall with PNG + GIF | wall, no frames | frames' share of the wall time | render (in the step loop) | PNG | GIF (pool jobs) |\n|---|---|---|---|---|---|---|\n");
+        out.push_str("\n| scene | wall with PNG + GIF | wall, no frames | frames' share of the wall time | render: prepare (step loop) + draw (pool jobs) | PNG | GIF |\n|---|---|---|---|---|---|---|\n");
         for (scene, with, without) in &frame_cost {
             if let (Some(w), Some(n)) = (with, without) {
                 out.push_str(&format!(
-                    "| {scene} | {:.2} s | {:.2} s | {:.0} % | {:.2} s | {:.2} s | {:.2} s |\n",
+                    "| {scene} | {:.2} s | {:.2} s | {:.0} % | {:.2} s + {:.2} s | {:.2} s | {:.2} s |\n",
                     w.wall_s,
                     n.wall_s,
                     100.0 * (1.0 - n.wall_s / w.wall_s),
                     w.f("render_s"),
+                    w.f("draw_s"),
                     w.f("png_s"),
                     w.f("gif_s"),
                 ));
@@ -139,8 +140,9 @@ pub fn speed(opts: &SpeedOptions) -> Result<String> {
     }
     out.push_str(
         "\nparticle-steps/s: particles × steps / process wall time. ns per pair: simulation time per \
-         neighbour pair (r < h), all threads together. Shares: of the process wall time; encoding runs \
-         as jobs in the simulation's thread pool. Peak RSS: the process's VmHWM. Frames' share: \
+         neighbour pair (r < h), all threads together. Shares: of the process wall time; render is the \
+         step loop's part (making discs), encode the output jobs in the same thread pool (drawing, \
+         PNG, GIF). Peak RSS: the process's VmHWM. Frames' share: \
          1 − (wall without frames) / (wall with them): the wall time rendering and encoding add.\n",
     );
     Ok(out)

@@ -13,7 +13,7 @@ use std::collections::VecDeque;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 
-use crate::render::Image;
+use crate::render::{Draft, Image, Splatter};
 
 pub use atomic::AtomicFile;
 
@@ -113,6 +113,8 @@ pub struct Dump {
 
 enum Job {
     Frame(u64, Image),
+    /// A frame still to be drawn, here rather than in the step loop.
+    Draft(u64, Box<Draft>),
     Dump(u64, Dump),
 }
 
@@ -124,7 +126,9 @@ pub struct OutputStats {
     pub dumps: u64,
     /// Seconds spent encoding and writing.
     pub busy_s: f64,
-    /// Of which: PNG frames, GIF frames (quantising and compressing), CSV dumps.
+    /// Of which: drawing drafted frames, PNG frames, GIF frames (quantising and compressing),
+    /// CSV dumps.
+    pub draw_s: f64,
     pub png_s: f64,
     pub gif_s: f64,
     pub csv_s: f64,
@@ -149,6 +153,7 @@ struct Queue {
 struct Writers {
     plan: OutputPlan,
     gif: Option<gif::GifWriter>,
+    splatter: Splatter,
     stats: OutputStats,
 }
 
@@ -177,7 +182,7 @@ impl OutputQueue {
             Some(path) => Some(gif::GifWriter::create(path, size.0, size.1, fps, colours)?),
             None => None,
         };
-        let writers = Writers { plan, gif, stats: OutputStats::default() };
+        let writers = Writers { plan, gif, splatter: Splatter::default(), stats: OutputStats::default() };
         Ok(Self { shared: Arc::new(Shared { queue: Mutex::default(), writers: Mutex::new(writers) }) })
     }
 
@@ -188,6 +193,11 @@ impl OutputQueue {
 
     pub fn frame(&mut self, index: u64, image: Image) -> Result<(), OutputError> {
         self.send(Job::Frame(index, image))
+    }
+
+    /// Queues a frame to be drawn and written.
+    pub fn draft(&mut self, index: u64, draft: Draft) -> Result<(), OutputError> {
+        self.send(Job::Draft(index, Box::new(draft)))
     }
 
     pub fn dump(&mut self, index: u64, dump: Dump) -> Result<(), OutputError> {
@@ -259,12 +269,17 @@ fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
 fn schedule(shared: &Arc<Shared>) {
     let shared = Arc::clone(shared);
     rayon::spawn_fifo(move || {
-        let job = lock(&shared.queue).jobs.pop_front();
+        let (job, buffer) = {
+            let mut q = lock(&shared.queue);
+            let job = q.jobs.pop_front();
+            let buffer = if matches!(job, Some(Job::Draft(..))) { q.spare.pop() } else { None };
+            (job, buffer)
+        };
         let Some(job) = job else {
             lock(&shared.queue).scheduled = false;
             return;
         };
-        let written = write_job(&mut lock(&shared.writers), job);
+        let written = write_job(&mut lock(&shared.writers), job, buffer);
         let mut q = lock(&shared.queue);
         match written {
             Ok(buffer) => {
@@ -289,37 +304,41 @@ fn schedule(shared: &Arc<Shared>) {
     });
 }
 
-/// Writes one frame or dump; hands back the frame's buffer.
-fn write_job(w: &mut Writers, job: Job) -> Result<Option<Vec<u8>>, OutputError> {
+/// Draws and writes one frame, or writes a dump; hands back the frame's buffer. A draft is
+/// drawn into `buffer`, a recycled frame.
+fn write_job(w: &mut Writers, job: Job, buffer: Option<Vec<u8>>) -> Result<Option<Vec<u8>>, OutputError> {
     let start = std::time::Instant::now();
-    let buffer = match job {
-        Job::Frame(index, image) => {
-            if let Some(dir) = &w.plan.png_dir {
-                let t = std::time::Instant::now();
-                png::write(&dir.join(frame_name(index, "png")), &image)?;
-                w.stats.pngs += 1;
-                w.stats.png_s += t.elapsed().as_secs_f64();
-            }
-            if let Some(g) = w.gif.as_mut() {
-                let t = std::time::Instant::now();
-                g.add_frame(&image)?;
-                w.stats.gif_frames += 1;
-                w.stats.gif_s += t.elapsed().as_secs_f64();
-            }
-            Some(image.rgb)
+    let (index, image) = match job {
+        Job::Frame(index, image) => (index, image),
+        Job::Draft(index, draft) => {
+            let image = draft.draw(&mut w.splatter, buffer);
+            w.stats.draw_s += start.elapsed().as_secs_f64();
+            (index, image)
         }
         Job::Dump(index, dump) => {
             if let Some(dir) = &w.plan.csv_dir {
-                let t = std::time::Instant::now();
                 csv::write(&dir.join(frame_name(index, "csv")), &dump)?;
                 w.stats.dumps += 1;
-                w.stats.csv_s += t.elapsed().as_secs_f64();
+                w.stats.csv_s += start.elapsed().as_secs_f64();
             }
-            None
+            w.stats.busy_s += start.elapsed().as_secs_f64();
+            return Ok(None);
         }
     };
+    if let Some(dir) = &w.plan.png_dir {
+        let t = std::time::Instant::now();
+        png::write(&dir.join(frame_name(index, "png")), &image)?;
+        w.stats.pngs += 1;
+        w.stats.png_s += t.elapsed().as_secs_f64();
+    }
+    if let Some(g) = w.gif.as_mut() {
+        let t = std::time::Instant::now();
+        g.add_frame(&image)?;
+        w.stats.gif_frames += 1;
+        w.stats.gif_s += t.elapsed().as_secs_f64();
+    }
     w.stats.busy_s += start.elapsed().as_secs_f64();
-    Ok(buffer)
+    Ok(Some(image.rgb))
 }
 
 /// The `frame_*.EXT` files in `dir` (none if it does not exist).

@@ -7,11 +7,14 @@ pub mod colour;
 pub mod splat;
 pub mod surface;
 
+use std::sync::Arc;
+
 use tiny_skia::{Paint, PathBuilder, Pixmap, Stroke, Transform};
 
 use camera::Camera;
 use colour::ColourMap;
-use splat::{Disc, Splatter, Style};
+pub use splat::Splatter;
+use splat::{Disc, Style};
 use surface::SurfaceDrawer;
 
 use crate::output::gif::FrameColours;
@@ -45,7 +48,43 @@ fn fill(rgb: &mut [u8], width: usize, colour: Rgb) {
 #[derive(Debug, Default)]
 struct Overlay {
     key: Option<(u32, Vec<bool>)>,
-    pixels: Vec<(u32, [u8; 4])>,
+    pixels: Arc<Vec<(u32, [u8; 4])>>,
+}
+
+/// A frame's particles as discs, ready to draw without the simulation: the step loop makes it,
+/// and the output queue draws it while the simulation goes on.
+#[derive(Debug)]
+pub struct Draft {
+    width: u32,
+    height: u32,
+    background: Rgb,
+    outline: Arc<Vec<(u32, [u8; 4])>>,
+    discs: Vec<Disc>,
+    style: Style,
+}
+
+impl Draft {
+    /// Paints the frame into `buffer` if it has the right size (a recycled frame), else into a
+    /// new one; `splatter` holds the binning buffers between frames.
+    pub fn draw(&self, splatter: &mut Splatter, buffer: Option<Vec<u8>>) -> Image {
+        let (w, h) = (self.width as usize, self.height as usize);
+        let mut rgb = buffer.filter(|b| b.len() == w * h * 3).unwrap_or_else(|| vec![0; w * h * 3]);
+        fill(&mut rgb, w, self.background);
+        composite(&mut rgb, &self.outline);
+        splatter.paint(&mut rgb, w, h, &self.discs, self.style);
+        Image { width: self.width, height: self.height, rgb }
+    }
+}
+
+/// Premultiplied outline pixels over the opaque frame.
+fn composite(rgb: &mut [u8], pixels: &[(u32, [u8; 4])]) {
+    for &(i, [r, g, b, a]) in pixels {
+        let keep = 255 - u16::from(a);
+        let p = &mut rgb[i as usize * 3..i as usize * 3 + 3];
+        for (c, s) in p.iter_mut().zip([r, g, b]) {
+            *c = (u16::from(s) + (u16::from(*c) * keep + 127) / 255).min(255) as u8;
+        }
+    }
 }
 
 /// Renders frames of one scene.
@@ -141,6 +180,13 @@ impl Renderer {
     /// Draws the particles of `view` at simulated time `t`, into `buffer` if one is given (a
     /// recycled frame of the same size saves allocating and faulting in a new one).
     pub fn render<V: Vector>(&mut self, view: &ParticleView<'_, V>, t: f64, buffer: Option<Vec<u8>>) -> Image {
+        if let Some(draft) = self.prepare(view, t) {
+            let mut splatter = std::mem::take(&mut self.splatter);
+            let image = draft.draw(&mut splatter, buffer);
+            self.splatter = splatter;
+            self.discs = draft.discs;
+            return image;
+        }
         let angle = (f64::from(self.gravity_rotation) * t) as f32;
         let camera = self.camera.rolled(angle);
         let (w, h) = (self.width as usize, self.height as usize);
@@ -148,25 +194,46 @@ impl Renderer {
         fill(&mut rgb, w, self.background);
         if let Some(colour) = self.outline {
             self.update_overlay(&camera, angle, colour, t);
-            for &(i, [r, g, b, a]) in &self.overlay.pixels {
-                // Premultiplied source over the opaque frame.
-                let keep = 255 - u16::from(a);
-                let p = &mut rgb[i as usize * 3..i as usize * 3 + 3];
-                for (c, s) in p.iter_mut().zip([r, g, b]) {
-                    *c = (u16::from(s) + (u16::from(*c) * keep + 127) / 255).min(255) as u8;
-                }
-            }
+            composite(&mut rgb, &self.overlay.pixels);
         }
-
         if let Some(surface) = self.surface.as_mut() {
             surface.draw(view, &camera, &self.colours, &mut rgb, w, h);
         }
-        if !self.draw_particles {
-            return Image { width: self.width, height: self.height, rgb };
+        if self.draw_particles {
+            self.make_discs(view, &camera);
+            self.splatter.paint(&mut rgb, w, h, &self.discs, self.style);
         }
+        Image { width: self.width, height: self.height, rgb }
+    }
 
-        // Paint order: id order in 2D (independent of the grid's internal order); far to near
-        // in 3D, ties broken by id, a total order so any sort gives the same sequence.
+    /// The frame at time `t` as discs to draw later, when it needs nothing more of the
+    /// simulation (no surface: the surface samples the particles' field as it draws).
+    pub fn prepare<V: Vector>(&mut self, view: &ParticleView<'_, V>, t: f64) -> Option<Draft> {
+        if self.surface.is_some() || !self.draw_particles {
+            return None;
+        }
+        let angle = (f64::from(self.gravity_rotation) * t) as f32;
+        let camera = self.camera.rolled(angle);
+        if let Some(colour) = self.outline {
+            self.update_overlay(&camera, angle, colour, t);
+        } else {
+            self.overlay.pixels = Arc::default();
+        }
+        self.make_discs(view, &camera);
+        Some(Draft {
+            width: self.width,
+            height: self.height,
+            background: self.background,
+            outline: Arc::clone(&self.overlay.pixels),
+            discs: std::mem::take(&mut self.discs),
+            style: self.style,
+        })
+    }
+
+    /// The particles as discs in paint order: id order in 2D (independent of the grid's
+    /// internal order); far to near in 3D, ties broken by id, a total order so any sort gives
+    /// the same sequence.
+    fn make_discs<V: Vector>(&mut self, view: &ParticleView<'_, V>, camera: &Camera) {
         self.order.clear();
         if self.three_d {
             for i in 0..view.len() {
@@ -201,8 +268,6 @@ impl Renderer {
                 world_radius: self.radius,
             });
         }
-        self.splatter.paint(&mut rgb, w, h, &self.discs, self.style);
-        Image { width: self.width, height: self.height, rgb }
     }
 
     /// Re-rasterises the outline when the view turned or a barrier fell since the last frame,
@@ -215,13 +280,15 @@ impl Renderer {
         }
         let mut pixmap = Pixmap::new(self.width, self.height).expect("image size validated by the scene");
         self.draw_outline(&mut pixmap, camera, colour, t);
-        self.overlay.pixels = pixmap
-            .data()
-            .chunks_exact(4)
-            .enumerate()
-            .filter(|(_, p)| p[3] > 0)
-            .map(|(i, p)| (i as u32, [p[0], p[1], p[2], p[3]]))
-            .collect();
+        self.overlay.pixels = Arc::new(
+            pixmap
+                .data()
+                .chunks_exact(4)
+                .enumerate()
+                .filter(|(_, p)| p[3] > 0)
+                .map(|(i, p)| (i as u32, [p[0], p[1], p[2], p[3]]))
+                .collect(),
+        );
         self.overlay.key = Some(key);
     }
 

@@ -119,8 +119,6 @@ fn run_in<V: Vector>(scene: &Scene, plan: &OutputPlan, progress: &dyn Progress) 
     let adaptive = scene.time.adaptive.is_some();
     let duration = scene.time.duration;
     let frame_time = |k: u64| k as f64 / scene.render.fps;
-    // Adaptive steps end exactly on frame times, up to rounding of the running time.
-    let reached = |t: f64, target: f64| t >= target - 1e-9 * target.max(1.0);
     let mut summary = Summary { particles: world.len(), ..Summary::default() };
     let mut next_frame = 0;
     let mut blowup = None;
@@ -135,7 +133,7 @@ fn run_in<V: Vector>(scene: &Scene, plan: &OutputPlan, progress: &dyn Progress) 
             break;
         }
         let due = |k: u64, world: &World<V>| {
-            if adaptive { reached(world.time(), frame_time(k)) } else { scene.frame_step(k) <= world.step_index() }
+            if adaptive { world.reached(frame_time(k)) } else { scene.frame_step(k) <= world.step_index() }
         };
         while next_frame < frames && due(next_frame, &world) {
             let time = world.time();
@@ -166,19 +164,14 @@ fn run_in<V: Vector>(scene: &Scene, plan: &OutputPlan, progress: &dyn Progress) 
             next_frame += 1;
             summary.frames = next_frame;
         }
-        let done = if adaptive { reached(world.time(), duration) } else { world.step_index() >= steps };
+        let done = if adaptive { world.reached(duration) } else { world.step_index() >= steps };
         if done {
             break;
         }
         let t0 = Instant::now();
-        let stepped = if adaptive {
-            // Never step past the next frame or the end.
-            let target = if next_frame < frames { frame_time(next_frame).min(duration) } else { duration };
-            let dt = world.stable_dt().min((target - world.time()) as f32);
-            world.step_by(dt)
-        } else {
-            world.step()
-        };
+        // Never step past the next frame or the end.
+        let target = if next_frame < frames { frame_time(next_frame).min(duration) } else { duration };
+        let stepped = world.step_toward(target);
         summary.simulate_s += t0.elapsed().as_secs_f64();
         summary.steps = world.step_index();
         progress.step(summary.steps, world.time());

@@ -142,7 +142,9 @@ fn taylor_green_decays_near_the_exact_rate_at_l_over_dx_25() {
 /// at L/dx = 25, 8.0 % at 50, in 28 % fewer steps); at CFL 0.2 it blows up.
 #[test]
 fn adaptive_steps_at_the_default_cfl_keep_the_vortex() {
-    let scene = Scene::parse("dimensions = 2\nsolver = \"wcsph\"\n[time]\ndt = 1e-3\nduration = 1.0\nadaptive = true\n[world]\ngravity = [0.0, 0.0]\nbox_min = [0.0, 0.0]\nbox_max = [1.0, 1.0]\nwalls = \"periodic\"\n[[fluid]]\nname = \"w\"\nh = 0.1\nrest_density = 1.0\nstiffness = 1.0\nviscosity = 0.0\nparticle_mass = 0.001\n[[block]]\nfluid = \"w\"\nmin = [0.0, 0.0]\nmax = [1.0, 1.0]\nspacing = 0.05\n", "default-cfl").expect("valid");
+    let name = "validation/taylor_green_2d";
+    let text = builtin(name).expect("shipped").text.replacen("[time]\n", "[time]\nadaptive = true\n", 1);
+    let scene = Scene::parse(&text, name).expect("valid");
     assert_eq!(scene.time.adaptive, Some(0.125), "the default for wcsph");
     let run = adaptive_case("validation/taylor_green_2d", Kind::TaylorGreen, Solver::Wcsph, 25.0, Some(0.125));
     let Outcome::TaylorGreen(s) = &run.outcome else { panic!("{:?}", run.outcome) };

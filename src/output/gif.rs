@@ -37,7 +37,7 @@ pub struct GifWriter {
     encoder: Option<gif::Encoder<AtomicFile>>,
     file: Option<AtomicFile>,
     colours: FrameColours,
-    lut: Vec<u8>,
+    lut: Box<[u8; LUT_CELLS]>,
     width: u16,
     height: u16,
     previous: Vec<u8>,
@@ -65,7 +65,7 @@ impl GifWriter {
             encoder: None,
             file: Some(file),
             colours,
-            lut: Vec::new(),
+            lut: Box::new([0; LUT_CELLS]),
             width: w,
             height: h,
             previous: Vec::new(),
@@ -101,9 +101,9 @@ impl GifWriter {
         if self.encoder.is_none() {
             self.start(image)?;
         }
-        // A fixed-size table needs no bounds checks; background pixels, most of a frame,
+        // The fixed-size table needs no bounds checks; background pixels, most of a frame,
         // skip the lookup (they get the entry the lookup would give).
-        let lut: &[u8; LUT_CELLS] = self.lut.as_slice().try_into().expect("the table has one entry per cell");
+        let lut = &*self.lut;
         let background = self.colours.background;
         let background_index = lut[lut_index(background[0], background[1], background[2])];
         self.indices.resize(image.rgb.len() / 3, 0);
@@ -216,21 +216,21 @@ fn lut_index(r: u8, g: u8, b: u8) -> usize {
 /// Each distance is packed with its entry's index as `d << 8 | k`, so one vectorised minimum
 /// gives the nearest entry and breaks ties toward the lower index: 32 768 cells × 255 entries in
 /// a few milliseconds rather than tens.
-fn nearest_lut(palette: &[Rgb]) -> Vec<u8> {
+fn nearest_lut(palette: &[Rgb]) -> Box<[u8; LUT_CELLS]> {
     let channel = |c: usize| -> Vec<i32> { palette.iter().map(|p| i32::from(p[c])).collect() };
     let (pr, pg, pb) = (channel(0), channel(1), channel(2));
     let index: Vec<i32> = (0..palette.len() as i32).collect();
-    (0..LUT_CELLS)
-        .map(|cell: usize| {
-            let [r, g, b] = [cell >> 10, (cell >> 5) & 31, cell & 31].map(|v| (v << 3 | 4) as i32);
-            // Distances are at most 3 × 255², well below 2^23: the packed value fits an i32.
-            let packed = pr.iter().zip(&pg).zip(&pb).zip(&index).map(|(((&pr, &pg), &pb), &k)| {
-                let d = (r - pr) * (r - pr) + (g - pg) * (g - pg) + (b - pb) * (b - pb);
-                d << 8 | k
-            });
-            (packed.min().unwrap_or(0) & 0xff) as u8
-        })
-        .collect()
+    let mut lut = Box::new([0u8; LUT_CELLS]);
+    for (cell, entry) in lut.iter_mut().enumerate() {
+        let [r, g, b] = [cell >> 10, (cell >> 5) & 31, cell & 31].map(|v| (v << 3 | 4) as i32);
+        // Distances are at most 3 × 255², well below 2^23: the packed value fits an i32.
+        let packed = pr.iter().zip(&pg).zip(&pb).zip(&index).map(|(((&pr, &pg), &pb), &k)| {
+            let d = (r - pr) * (r - pr) + (g - pg) * (g - pg) + (b - pb) * (b - pb);
+            d << 8 | k
+        });
+        *entry = (packed.min().unwrap_or(0) & 0xff) as u8;
+    }
+    lut
 }
 
 /// Centiseconds that frame `k` stays on screen at `fps`.

@@ -71,19 +71,19 @@ impl LzwEncoder {
         for &byte in rest {
             let key = prefix << 8 | u32::from(byte);
             let mut slot = (key.wrapping_mul(0x9E37_79B1) >> (32 - SLOT_BITS)) as usize;
-            loop {
+            let known = loop {
                 let entry = self.slots[slot];
                 if entry == EMPTY {
-                    break;
+                    break None;
                 }
                 if entry >> 12 == key {
-                    prefix = entry & 0xfff;
-                    break;
+                    break Some(entry & 0xfff);
                 }
                 slot = (slot + 1) & mask as usize;
-            }
-            if self.slots[slot] != EMPTY {
-                continue; // the string extends a known one
+            };
+            if let Some(code) = known {
+                prefix = code; // the string extends a known one
+                continue;
             }
             w.put(prefix, width);
             if next > MAX_CODE {

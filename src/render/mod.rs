@@ -214,10 +214,9 @@ impl Renderer {
         }
         let angle = (f64::from(self.gravity_rotation) * t) as f32;
         let camera = self.camera.rolled(angle);
+        // Without an outline the overlay stays empty.
         if let Some(colour) = self.outline {
             self.update_overlay(&camera, angle, colour, t);
-        } else {
-            self.overlay.pixels = Arc::default();
         }
         self.make_discs(view, &camera);
         Some(Draft {

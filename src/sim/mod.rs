@@ -708,6 +708,22 @@ impl<V: Vector> World<V> {
         self.step_by(dt)
     }
 
+    /// Advances by one step without passing simulated time `target` (a frame or sample time, or
+    /// the end): the scene's dt if fixed, else the stable step, cut to land on `target`.
+    pub fn step_toward(&mut self, target: f64) -> Result<(), Unstable> {
+        if self.adaptive.is_none() {
+            return self.step();
+        }
+        let dt = self.stable_dt().min((target - self.time()) as f32);
+        self.step_by(dt)
+    }
+
+    /// Whether an adaptive run has reached simulated time `target`: its steps land there up to
+    /// the rounding of the running sum.
+    pub fn reached(&self, target: f64) -> bool {
+        self.time() >= target - 1e-9 * target.max(1.0)
+    }
+
     /// Advances by a step of `dt` seconds (an adaptive run shortens steps to land on frames).
     pub fn step_by(&mut self, dt: f32) -> Result<(), Unstable> {
         self.update_forces()?;

@@ -159,29 +159,9 @@ fn run_in<V: Vector>(scene: &Scene, kind: Kind) -> Run {
         wall_s,
         outcome: Outcome::Failed(e),
     };
-    // Fixed steps: `steps` of dt. Adaptive steps: the CFL step, cut to land on the next
-    // sample time and on the end.
-    let mut first = true;
+    // Sample at the current time, then step: fixed steps, `steps` of dt; adaptive steps, the
+    // CFL step cut to land on the next sample time and on the end.
     loop {
-        if !first {
-            let done = if adaptive { world.time() >= duration - 1e-9 * duration } else { world.step_index() >= steps };
-            if done {
-                break;
-            }
-            let t0 = Instant::now();
-            let stepped = if adaptive {
-                let target = next_sample.min(next_energy).min(duration);
-                let dt = world.stable_dt().min((target - world.time()) as f32);
-                world.step_by(dt)
-            } else {
-                world.step()
-            };
-            wall_s += t0.elapsed().as_secs_f64();
-            if let Err(e) = stepped {
-                return fail(e.to_string(), &world, wall_s);
-            }
-        }
-        first = false;
         if let Some((column, release)) = dam
             && world.time() >= next_sample - 1e-9
         {
@@ -200,6 +180,16 @@ fn run_in<V: Vector>(scene: &Scene, kind: Kind) -> Run {
             // Every particle of the vortex has the same mass; E/m is enough for a rate.
             energy.push((world.time(), e));
             next_energy += period;
+        }
+        let done = if adaptive { world.reached(duration) } else { world.step_index() >= steps };
+        if done {
+            break;
+        }
+        let t0 = Instant::now();
+        let stepped = world.step_toward(next_sample.min(next_energy).min(duration));
+        wall_s += t0.elapsed().as_secs_f64();
+        if let Err(e) = stepped {
+            return fail(e.to_string(), &world, wall_s);
         }
     }
     let outcome = match kind {

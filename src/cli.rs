@@ -115,6 +115,7 @@ enum CaseArg {
 enum SolverArg {
     Muller2003,
     Wcsph,
+    Isph,
 }
 
 #[derive(Debug, Args)]
@@ -238,6 +239,7 @@ fn validate(args: ValidateArgs) -> Result<()> {
         let solver = match s {
             SolverArg::Muller2003 => scene::Solver::Muller2003,
             SolverArg::Wcsph => scene::Solver::Wcsph,
+            SolverArg::Isph => scene::Solver::Isph,
         };
         scene = validation::with_solver(&scene, solver);
     }

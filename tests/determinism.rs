@@ -73,6 +73,12 @@ fn wcsph_with_wall_particles_is_bit_identical_across_thread_counts() {
 }
 
 #[test]
+fn isph_is_bit_identical_across_thread_counts() {
+    // The pressure solve: conjugate gradients whose dot products add fixed blocks in order.
+    assert_same_bits("dam_break_2d_isph", "0.3", 61);
+}
+
+#[test]
 fn periodic_box_with_shifting_is_bit_identical_across_thread_counts() {
     // 2500 particles, wrapped neighbour rows, nearest images and particle shifting.
     assert_same_bits("validation/taylor_green_2d", "0.1", 3);

@@ -19,6 +19,7 @@ macro_rules! builtin_scenes {
 pub const BUILTIN: &[Builtin] = builtin_scenes![
     "dam_break_2d",
     "dam_break_2d_surface",
+    "dam_break_2d_isph",
     "falling_block_3d",
     "falling_block_3d_spheres",
     "falling_block_3d_thesis",

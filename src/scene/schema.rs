@@ -65,6 +65,9 @@ pub enum Solver {
     /// Weakly compressible SPH: Tait equation of state, Wendland C2 kernel, artificial and
     /// laminar viscosity (Becker & Teschner 2007; Monaghan 1994; Morris et al. 1997).
     Wcsph,
+    /// Incompressible SPH by pressure projection (Cummins & Rudman 1999; Shao & Lo 2003): a
+    /// pressure Poisson solve per step, so the step is limited by the flow speed only.
+    Isph,
 }
 
 impl Solver {
@@ -76,6 +79,19 @@ impl Solver {
         match self {
             Solver::Muller2003 => 0.4,
             Solver::Wcsph => 0.125,
+            Solver::Isph => 0.4,
+        }
+    }
+
+    /// C in the adaptive step's force limit C √(h/a_max) at CFL number `cfl`. ISPH's free
+    /// surface falls ½ a Δt² into the fluid before its pressure answers, so its force step
+    /// scales with the CFL number: ¼ cfl, 0.1 at its default 0.4 (the dam break's front and
+    /// height within the targets) and 0.02 at 0.08 (a column within 0.1 % of ρ0,
+    /// docs/validation.md). The others' 0.25 is the usual limit (Monaghan 1992).
+    pub fn force_coefficient(self, cfl: f32) -> f32 {
+        match self {
+            Solver::Isph => 0.25 * cfl,
+            Solver::Muller2003 | Solver::Wcsph => 0.25,
         }
     }
 }

@@ -266,13 +266,16 @@ impl Checker {
     /// wall particles.
     fn walls(&mut self, raw: &RawScene, solver: Solver, fluids: &[Fluid], world: &mut WorldSettings, dim: usize) {
         let p = |key| KeyPath::table("world", key);
-        let default = if solver == Solver::Wcsph { Walls::Particles } else { Walls::Reflect };
+        let default = if solver == Solver::Muller2003 { Walls::Reflect } else { Walls::Particles };
         world.walls = raw.world.walls.unwrap_or(default);
         if world.walls == Walls::Particles && solver == Solver::Muller2003 {
-            self.err(p("walls"), "the seed model (solver = \"muller2003\") has reflecting walls only; particle walls need solver = \"wcsph\"");
+            self.err(p("walls"), "the seed model (solver = \"muller2003\") has reflecting walls only; particle walls need solver = \"wcsph\" or \"isph\"");
+        }
+        if world.walls == Walls::Reflect && solver == Solver::Isph {
+            self.err(p("walls"), "solver = \"isph\" needs walls = \"particles\" (its pressure equation takes the walls' pressure from them)");
         }
         if world.walls == Walls::Periodic {
-            if solver == Solver::Muller2003 {
+            if solver != Solver::Wcsph {
                 self.err(p("walls"), "a periodic box needs solver = \"wcsph\"");
             }
             if !raw.barrier.is_empty() {
@@ -355,9 +358,9 @@ impl Checker {
                 stiffness: self.non_negative(p("stiffness"), f.stiffness),
                 viscosity: self.non_negative(p("viscosity"), f.viscosity.unwrap_or(0.0)),
                 artificial_viscosity: match (f.artificial_viscosity, solver) {
-                    (Some(a), Solver::Wcsph) => self.in_range(p("artificial_viscosity"), a, 0.0, 1.0),
+                    (Some(a), Solver::Wcsph | Solver::Isph) => self.in_range(p("artificial_viscosity"), a, 0.0, 1.0),
                     (Some(_), Solver::Muller2003) => {
-                        self.err(p("artificial_viscosity"), "only applies with solver = \"wcsph\"");
+                        self.err(p("artificial_viscosity"), "only applies with solver = \"wcsph\" or \"isph\"");
                         0.0
                     }
                     (None, _) => DEFAULT_ARTIFICIAL_VISCOSITY,

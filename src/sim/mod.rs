@@ -11,6 +11,7 @@ mod disjoint;
 pub mod field;
 pub mod grid;
 pub mod integrator;
+pub mod isph;
 pub mod kernels;
 mod lanes;
 pub mod muller2003;
@@ -34,6 +35,7 @@ pub use muller2003::LANES;
 use muller2003::{FluidConstants, Muller2003, chunk_for};
 
 use crate::scene::{Integrator, Scene, Solver, Walls};
+use isph::{Isph, IsphFluid};
 use wcsph::{WallParticles, Wcsph, WcsphFluid};
 
 /// The instruction set the solver's lane loops run with on this machine, chosen at run time;
@@ -159,6 +161,8 @@ pub struct World<V: Vector> {
     adaptive: Option<f32>,
     /// The solver's CFL number, for the step the guard suggests in a fixed-step run.
     default_cfl: f32,
+    /// Which solver, for its step limits.
+    kind: Solver,
     /// Simulated time: step × dt for a fixed step (exact), the running sum when adaptive.
     time: f64,
     /// The step taken last (leap-frog needs it for the reported velocity and the next kick).
@@ -186,6 +190,7 @@ enum Method<V: Vector> {
     Muller2003(Muller2003),
     /// Boxed: it owns wall particles and several arrays; the enum stays small.
     Wcsph(Box<Wcsph<V>>),
+    Isph(Box<Isph<V>>),
 }
 
 impl<V: Vector> Method<V> {
@@ -193,19 +198,23 @@ impl<V: Vector> Method<V> {
         let h = scene.fluids[0].h;
         match scene.solver {
             Solver::Muller2003 => Method::Muller2003(Muller2003::new(Muller2003Kernels::new(V::DIM, h), fluids)),
+            Solver::Isph => {
+                let fluids = scene
+                    .fluids
+                    .iter()
+                    .map(|f| IsphFluid {
+                        rest_density: f.rest_density,
+                        viscosity: f.viscosity,
+                        sound_speed: f.stiffness.sqrt(),
+                        artificial_viscosity: f.artificial_viscosity * f.stiffness.sqrt(),
+                    })
+                    .collect();
+                let f = &scene.fluids[0];
+                let spacing = (f.particle_mass / f.rest_density).powf(1.0 / V::DIM as f32);
+                Method::Isph(Box::new(Isph::new(h, spacing, fluids, Self::walls(scene))))
+            }
             Solver::Wcsph => {
-                let w = &scene.world;
-                let walls = (w.walls == Walls::Particles).then(|| {
-                    let layers = (h / w.wall_spacing).ceil() as usize;
-                    let barriers: Vec<f32> = scene.barriers.iter().map(|b| b.x).collect();
-                    WallParticles::new(
-                        V::from_xyz(w.box_min),
-                        V::from_xyz(w.box_max),
-                        w.wall_spacing,
-                        layers,
-                        &barriers,
-                    )
-                });
+                let walls = Self::walls(scene);
                 let fluids = scene
                     .fluids
                     .iter()
@@ -218,6 +227,7 @@ impl<V: Vector> Method<V> {
                     })
                     .collect();
                 let mut wcsph = Wcsph::new(h, fluids, walls);
+                let w = &scene.world;
                 if w.walls == Walls::Periodic {
                     wcsph.set_periodic(V::from_xyz(w.box_min), V::from_xyz(w.box_max));
                 }
@@ -226,11 +236,22 @@ impl<V: Vector> Method<V> {
         }
     }
 
+    /// The scene's wall particles, if it has them.
+    fn walls(scene: &Scene) -> Option<WallParticles<V>> {
+        let (w, h) = (&scene.world, scene.fluids[0].h);
+        (w.walls == Walls::Particles).then(|| {
+            let layers = (h / w.wall_spacing).ceil() as usize;
+            let barriers: Vec<f32> = scene.barriers.iter().map(|b| b.x).collect();
+            WallParticles::new(V::from_xyz(w.box_min), V::from_xyz(w.box_max), w.wall_spacing, layers, &barriers)
+        })
+    }
+
     /// Stiffness k (c0²) and rest density ρ0 of fluid `f`.
     fn stiffness_and_rest_density(&self, f: u16) -> (f32, f32) {
         match self {
             Method::Muller2003(m) => m.stiffness_and_rest_density(f),
             Method::Wcsph(w) => (w.fluid(f).sound_speed2, w.fluid(f).rest_density),
+            Method::Isph(w) => (0.0, w.fluid(f).rest_density),
         }
     }
 
@@ -238,6 +259,7 @@ impl<V: Vector> Method<V> {
         match self {
             Method::Muller2003(m) => m.max_rest_density(),
             Method::Wcsph(w) => w.max_rest_density(),
+            Method::Isph(w) => w.max_rest_density(),
         }
     }
 
@@ -246,6 +268,7 @@ impl<V: Vector> Method<V> {
         match self {
             Method::Muller2003(m) => m.volume(),
             Method::Wcsph(w) => w.volume(),
+            Method::Isph(w) => w.volume(),
         }
     }
 
@@ -253,6 +276,7 @@ impl<V: Vector> Method<V> {
         match self {
             Method::Muller2003(m) => m.pressure(),
             Method::Wcsph(w) => w.pressure(),
+            Method::Isph(w) => w.pressure(),
         }
     }
 }
@@ -410,14 +434,16 @@ impl<V: Vector> World<V> {
                 }
             })
         };
-        let solver = Method::new(scene, fluids);
-        // A solver that integrates density starts each block at rest under gravity: the density
-        // at each particle's depth below the block's top.
+        let mut solver = Method::new(scene, fluids);
+        // Each block starts at rest under gravity: WCSPH's density and ISPH's first pressure
+        // are those at each particle's depth below the block's top.
         let mut density = vec![0.0; n];
         let w_box = (scene.world.box_min, scene.world.box_max);
-        if let Method::Wcsph(w) = &solver {
+        if matches!(solver, Method::Wcsph(_) | Method::Isph(_)) {
             let g = glam::Vec3::from_array(scene.world.gravity);
             let up = if g.length() > 0.0 { -g.normalize() } else { glam::Vec3::ZERO };
+            let mut depth = vec![0.0f32; n];
+            let mut vortex = Vec::new();
             let mut first = 0;
             for block in &scene.blocks {
                 let count = block.particle_count(scene.dimensions) as usize;
@@ -428,19 +454,35 @@ impl<V: Vector> World<V> {
                 });
                 let top = corners.map(|c| c.dot(up)).fold(f32::MIN, f32::max);
                 for i in first..(first + count).min(n) {
-                    let height = glam::Vec3::from_array(init.positions[i]).dot(up);
-                    density[i] = w.hydrostatic_density(init.fluids[i], g.length(), top - height);
+                    depth[i] = top - glam::Vec3::from_array(init.positions[i]).dot(up);
                 }
                 // A Taylor–Green block starts with the vortex's pressure (plus the background).
                 if let Some(u) = block.taylor_green {
                     for i in first..(first + count).min(n) {
-                        let f = init.fluids[i];
-                        let rho0 = scene.fluids[f as usize].rest_density;
-                        let p = placement::taylor_green_pressure(u, rho0, init.positions[i], w_box.0, w_box.1);
-                        density[i] = w.density_at_pressure(f, p + scene.fluids[f as usize].background_pressure);
+                        let rho0 = scene.fluids[init.fluids[i] as usize].rest_density;
+                        vortex
+                            .push((i, placement::taylor_green_pressure(u, rho0, init.positions[i], w_box.0, w_box.1)));
                     }
                 }
                 first += count;
+            }
+            match &mut solver {
+                Method::Wcsph(w) => {
+                    for i in 0..n {
+                        density[i] = w.hydrostatic_density(init.fluids[i], g.length(), depth[i]);
+                    }
+                    for &(i, p) in &vortex {
+                        let f = init.fluids[i];
+                        density[i] = w.density_at_pressure(f, p + scene.fluids[f as usize].background_pressure);
+                    }
+                }
+                Method::Isph(w) => {
+                    // Particle i has id i at the start.
+                    let p: Vec<f32> =
+                        (0..n).map(|i| w.fluid(init.fluids[i]).rest_density * g.length() * depth[i].max(0.0)).collect();
+                    w.set_previous_pressure(p);
+                }
+                Method::Muller2003(_) => {}
             }
         }
         let mut mass: Vec<f32> = init.fluids.iter().map(|&f| scene.fluids[f as usize].particle_mass).collect();
@@ -485,6 +527,7 @@ impl<V: Vector> World<V> {
             scheme: scene.time.integrator,
             adaptive: scene.time.adaptive,
             default_cfl: scene.solver.default_cfl(),
+            kind: scene.solver,
             time: 0.0,
             last_dt: scene.time.dt,
             guard: Guard::default(),
@@ -493,7 +536,12 @@ impl<V: Vector> World<V> {
             energy_per_turn: 0.0,
             max_speed: init.velocities.iter().map(|v| v.iter().map(|c| c * c).sum::<f32>()).fold(0.0, f32::max).sqrt(),
             max_accel: 0.0,
-            sound_speed: scene.fluids.iter().map(|f| f.stiffness.sqrt()).fold(0.0, f32::max),
+            // ISPH's steps are not limited by its sound speed: that is the point of it.
+            sound_speed: if scene.solver == Solver::Isph {
+                0.0
+            } else {
+                scene.fluids.iter().map(|f| f.stiffness.sqrt()).fold(0.0, f32::max)
+            },
             kinematic_viscosity: scene.fluids.iter().map(|f| f.viscosity / f.rest_density).fold(0.0, f32::max),
             timings: PhaseTimes::default(),
             _dim: PhantomData,
@@ -532,7 +580,7 @@ impl<V: Vector> World<V> {
             dt = dt.min(cfl * h / signal);
         }
         if self.max_accel > 0.0 {
-            dt = dt.min(0.25 * (h / self.max_accel).sqrt());
+            dt = dt.min(self.kind.force_coefficient(cfl) * (h / self.max_accel).sqrt());
         }
         if self.kinematic_viscosity > 0.0 {
             dt = dt.min(0.125 * h * h / self.kinematic_viscosity);
@@ -577,6 +625,11 @@ impl<V: Vector> World<V> {
                 let dt = if self.step > 0 { self.last_dt } else { 0.0 };
                 w.continuity(&self.grid, &state, &mut self.density, dt, gravity_now, limit)
             }
+            Method::Isph(w) => {
+                w.set_barriers(&barriers);
+                let state = wcsph::State { x: refs(&self.x), v: refs(&self.v), mass: &self.mass, fluid: &self.fluid };
+                w.density(&self.grid, &state, &self.id, gravity_now, &mut self.density, limit)
+            }
         };
         if self.density_limit.is_none() {
             let rest = self.solver.max_rest_density();
@@ -597,6 +650,11 @@ impl<V: Vector> World<V> {
             Method::Wcsph(w) => {
                 let state = wcsph::State { x: refs(&self.x), v: refs(&self.v), mass: &self.mass, fluid: &self.fluid };
                 w.accelerations(&self.grid, &state, gravity, acc, n)
+            }
+            Method::Isph(w) => {
+                // The pressure waits for the step's length (`step_by`).
+                let state = wcsph::State { x: refs(&self.x), v: refs(&self.v), mass: &self.mass, fluid: &self.fluid };
+                w.prepare(&state, gravity, acc, n)
             }
         };
         let t3 = Instant::now();
@@ -730,7 +788,18 @@ impl<V: Vector> World<V> {
         let t = self.time();
         self.walls.barriers.clear();
         self.walls.barriers.extend(self.barriers.iter().filter(|b| b.release_at.is_none_or(|r| t < r)).map(|b| b.x));
+        let gravity_now = self.gravity_at(t);
+        if let Method::Isph(w) = &mut self.solver {
+            let t0 = Instant::now();
+            let state = wcsph::State { x: refs(&self.x), v: refs(&self.v), mass: &self.mass, fluid: &self.fluid };
+            let a2 = w.solve(&state, &self.id, gravity_now, dt, components(&mut self.a, V::DIM), self.n);
+            // The force step bounds the larger of the non-pressure and the whole acceleration.
+            self.max_accel = self.max_accel.max(a2.sqrt());
+            self.timings.forces += t0.elapsed().as_secs_f64();
+        }
         let scheme = match self.scheme {
+            // The incompressible solve makes the velocity at the end of the step: v += Δt a.
+            _ if matches!(self.solver, Method::Isph(_)) => Scheme::LeapFrog { kick: dt },
             Integrator::Leapfrog if self.step == 0 => Scheme::LeapFrog { kick: 0.5 * dt },
             // Exactly dt when the step is fixed.
             Integrator::Leapfrog => Scheme::LeapFrog { kick: 0.5 * (self.last_dt + dt) },
@@ -821,7 +890,7 @@ impl<V: Vector> World<V> {
             a: refs(&self.a),
             last_dt: self.last_dt,
             started: self.step > 0,
-            leapfrog: self.scheme == Integrator::Leapfrog,
+            leapfrog: self.scheme == Integrator::Leapfrog && !matches!(self.solver, Method::Isph(_)),
             grid: &self.grid,
             volume: self.solver.volume(),
             kernels: self.field_kernels,

@@ -47,6 +47,30 @@ impl WendlandC2 {
         Self { h, h2: h * h, inv_h: 1.0 / h, alpha: alpha as f32 }
     }
 
+    /// The kernel rescaled so that its sum over a square (cubic) lattice of `spacing`, the
+    /// particle itself included, times spacing^d is exactly 1. The continuous normalisation
+    /// leaves that sum 0.5 % high at h = 3 dx in 2D: a summation density 0.5 % above ρ0 at
+    /// rest, which an incompressible solver would remove by expanding the fluid at once.
+    pub fn lattice_normalised(dim: usize, h: f32, spacing: f32) -> Self {
+        let k = Self::new(dim, h);
+        let reach = (h / spacing).ceil() as i32;
+        let mut sum = 0.0f64;
+        let zs = if dim == 3 { -reach..=reach } else { 0..=0 };
+        for z in zs {
+            for y in -reach..=reach {
+                for x in -reach..=reach {
+                    let r = spacing * ((x * x + y * y + z * z) as f32).sqrt();
+                    sum += f64::from(k.w(r));
+                }
+            }
+        }
+        let sum = sum * f64::from(spacing).powi(dim as i32);
+        if !(sum.is_finite() && sum > 0.0) {
+            return k;
+        }
+        Self { alpha: (f64::from(k.alpha) / sum) as f32, ..k }
+    }
+
     /// W at distance r.
     #[inline(always)]
     pub fn w(&self, r: f32) -> f32 {
@@ -201,7 +225,21 @@ impl<V: Vector> WallParticles<V> {
 
     /// Makes the active set the box plus the barriers flagged in `barriers`, and sorts it into
     /// its grid (only when that set changes: walls do not move).
-    fn activate(&mut self, barriers: &[bool], h: f32) {
+    /// Positions of the active wall particles, in their grid's order.
+    pub(super) fn positions(&self) -> [&[f32]; 3] {
+        [&self.x[0], &self.x[1], &self.x[2]]
+    }
+
+    pub(super) fn grid(&self) -> &Grid<V> {
+        &self.grid
+    }
+
+    /// Volume of one wall particle.
+    pub(super) fn volume(&self) -> f32 {
+        self.volume
+    }
+
+    pub(super) fn activate(&mut self, barriers: &[bool], h: f32) {
         if self.active.as_deref() == Some(barriers) {
             return;
         }

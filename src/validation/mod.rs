@@ -100,8 +100,8 @@ pub fn at_resolution(scene: &Scene, kind: Kind, resolution: f64) -> Option<Scene
     Some(refined(scene, resolution / self::resolution(scene, kind)?))
 }
 
-/// `scene` with `solver`: the seed model gets the thesis' reflecting walls, WCSPH wall
-/// particles; every physical constant stays.
+/// `scene` with `solver`: the seed model gets the thesis' reflecting walls, WCSPH and ISPH
+/// wall particles; every physical constant stays.
 pub fn with_solver(scene: &Scene, solver: Solver) -> Scene {
     let mut s = scene.clone();
     s.solver = solver;
@@ -109,14 +109,20 @@ pub fn with_solver(scene: &Scene, solver: Solver) -> Scene {
         // A periodic box stays one (the seed model refuses it: see `supports`).
         (_, Walls::Periodic) => Walls::Periodic,
         (Solver::Muller2003, _) => Walls::Reflect,
-        (Solver::Wcsph, _) => Walls::Particles,
+        (Solver::Wcsph | Solver::Isph, _) => Walls::Particles,
     };
+    if solver == Solver::Isph {
+        // Its steps are what it is for: adaptive, the scene's step (set for a sound speed)
+        // only a far cap.
+        s.time.adaptive = Some(s.time.adaptive.unwrap_or(solver.default_cfl()));
+        s.time.dt = (s.time.dt * 100.0).min(s.time.duration as f32);
+    }
     s
 }
 
 /// Whether `solver` can run `scene`'s boundaries: the seed model has no periodic box.
 pub fn supports(scene: &Scene, solver: Solver) -> bool {
-    !(solver == Solver::Muller2003 && scene.world.walls == Walls::Periodic)
+    !(solver != Solver::Wcsph && scene.world.walls == Walls::Periodic)
 }
 
 /// Simulates `scene` to its end and scores it as `kind`.

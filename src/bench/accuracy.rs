@@ -76,15 +76,48 @@ struct Variant {
     name: &'static str,
     /// Replaces every fluid's viscosity (Pa·s).
     viscosity: Option<f32>,
+    /// Adaptive steps at this CFL number instead of the scene's steps.
+    cfl: Option<f32>,
+    /// Only these cases (`None`: all).
+    only: Option<Kind>,
+    /// Runs with more particles are left out (`None`: none are).
+    max_particles: Option<u64>,
 }
 
 /// The seed model blows up with water's viscosity (it has no artificial viscosity and its
 /// reflecting walls inject energy, see docs/stability); it is also run at μ = 1 Pa·s, 1000×
 /// water, the smallest of 0.001, 0.01, 0.1 and 1 at which its dam break is not garbage.
+/// ISPH takes adaptive steps at its default CFL 0.4 and, on the columns, at 0.08, whose shorter
+/// force step keeps a column at rest within 0.1 % of ρ0. Its pressure solve grows faster than
+/// the particle count, so runs above 6 500 particles are left out (the full run's dam break at
+/// a/dx = 80 and 3D columns at H/dx = 30 and 40) to keep the benchmark within its 30 minutes.
 const SOLVERS: &[Variant] = &[
-    Variant { solver: Solver::Wcsph, name: "wcsph", viscosity: None },
-    Variant { solver: Solver::Muller2003, name: "muller2003", viscosity: None },
-    Variant { solver: Solver::Muller2003, name: "muller2003 mu=1", viscosity: Some(1.0) },
+    Variant { solver: Solver::Wcsph, name: "wcsph", viscosity: None, cfl: None, only: None, max_particles: None },
+    Variant { solver: Solver::Isph, name: "isph", viscosity: None, cfl: None, only: None, max_particles: Some(6_500) },
+    Variant {
+        solver: Solver::Isph,
+        name: "isph cfl=0.08",
+        viscosity: None,
+        cfl: Some(0.08),
+        only: Some(Kind::Hydrostatic),
+        max_particles: Some(6_500),
+    },
+    Variant {
+        solver: Solver::Muller2003,
+        name: "muller2003",
+        viscosity: None,
+        cfl: None,
+        only: None,
+        max_particles: None,
+    },
+    Variant {
+        solver: Solver::Muller2003,
+        name: "muller2003 mu=1",
+        viscosity: Some(1.0),
+        cfl: None,
+        only: None,
+        max_particles: None,
+    },
 ];
 
 /// One row of the table.
@@ -106,6 +139,9 @@ fn scene_for(case: &Case, variant: &Variant, resolution: f64) -> Result<Scene> {
             f.viscosity = mu;
         }
     }
+    if let Some(cfl) = variant.cfl {
+        scene.time.adaptive = Some(cfl);
+    }
     Ok(scene)
 }
 
@@ -118,7 +154,11 @@ pub fn accuracy(opts: &AccuracyOptions) -> Result<String> {
             let name = variant.name;
             for &res in if opts.quick { case.quick } else { case.full } {
                 let scene = scene_for(case, variant, res)?;
-                if !validation::supports(&scene, variant.solver) {
+                let too_many = variant.max_particles.is_some_and(|m| scene.particle_count() > m);
+                if !validation::supports(&scene, variant.solver)
+                    || variant.only.is_some_and(|k| k != case.kind)
+                    || too_many
+                {
                     continue;
                 }
                 eprintln!("bench: {}, {name}, resolution {res} ({:.2} s simulated)", case.label, scene.time.duration);

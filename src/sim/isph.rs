@@ -152,9 +152,6 @@ pub struct Isph<V: Vector> {
     interior: Vec<bool>,
     /// Pressure by particle id, from the last step: the warm start.
     previous: Vec<f32>,
-    /// Iterations of the last solve and the RMS density error its residual stands for.
-    pub last_iterations: usize,
-    pub last_error: f64,
 }
 
 impl<V: Vector> Isph<V> {
@@ -185,8 +182,6 @@ impl<V: Vector> Isph<V> {
             coef: Vec::new(),
             interior: Vec::new(),
             previous: Vec::new(),
-            last_iterations: 0,
-            last_error: 0.0,
         }
     }
 
@@ -471,27 +466,19 @@ impl<V: Vector> Isph<V> {
             let vol = |j: usize| s.mass[j] / fluids[s.fluid[j] as usize].rest_density;
             self.coef.clear();
             self.coef.resize(pairs.len(), 0.0);
-            let mut rest: &mut [f64] = &mut self.coef;
-            let mut rows = Vec::with_capacity(n);
-            for i in 0..n {
-                let (row, tail) = rest.split_at_mut((start[i + 1] - start[i]) as usize);
-                rows.push(row);
-                rest = tail;
-            }
-            (rows.into_par_iter(), self.diag.par_iter_mut())
-                .into_par_iter()
-                .enumerate()
-                .with_min_len(chunk_for(n))
-                .for_each(|(i, (row, diag))| {
-                    let mut sum = 0.0f64;
-                    for (c, &(j, _, lap)) in row.iter_mut().zip(&pairs[start[i] as usize..start[i + 1] as usize]) {
-                        let j = j as usize;
-                        let cij = f64::from(-(vol(i) + vol(j)) * lap);
-                        sum += cij;
-                        *c = if interior[j] { cij } else { 0.0 };
-                    }
-                    *diag = if interior[i] { sum } else { 0.0 };
-                });
+            let coef = Disjoint::new(&mut self.coef);
+            self.diag.par_iter_mut().enumerate().with_min_len(chunk_for(n)).for_each(|(i, diag)| {
+                // SAFETY: every particle writes only the range of its own pairs.
+                let row = unsafe { coef.range(start[i] as usize..start[i + 1] as usize) };
+                let mut sum = 0.0f64;
+                for (c, &(j, _, lap)) in row.iter_mut().zip(&pairs[start[i] as usize..start[i + 1] as usize]) {
+                    let j = j as usize;
+                    let cij = f64::from(-(vol(i) + vol(j)) * lap);
+                    sum += cij;
+                    *c = if interior[j] { cij } else { 0.0 };
+                }
+                *diag = if interior[i] { sum } else { 0.0 };
+            });
         }
         // v* = v + Δt a_np.
         self.vel.clear();
@@ -502,15 +489,13 @@ impl<V: Vector> Isph<V> {
         );
         // The solve, from the last step's pressure; the walls' hydrostatic flux carries their
         // share of gravity, so their term sees v* − Δt g.
-        self.rhs(s, dt, std::array::from_fn(|d| -dt * g[d]));
+        self.rhs(s, dt, g);
         for i in 0..n {
             if self.interior[i] {
                 self.x[i] = f64::from(self.pressure[i]);
             }
         }
-        let (iterations, error) = self.conjugate_gradients();
-        self.last_iterations = iterations;
-        self.last_error = error;
+        self.conjugate_gradients();
         // Pressure only pushes.
         for x in &mut self.x {
             *x = x.max(0.0);
@@ -530,8 +515,8 @@ impl<V: Vector> Isph<V> {
     }
 
     /// The right-hand side b_i = (ρ*_i − ρ0)/Δt² + Σ_b c_ib δ_ib for the velocities `self.vel`,
-    /// the walls' term seeing them plus `wall_shift`.
-    fn rhs(&mut self, s: &State<'_>, dt: f32, wall_shift: V3) {
+    /// the walls' term seeing them less Δt `g`.
+    fn rhs(&mut self, s: &State<'_>, dt: f32, g: V3) {
         let dim = V::DIM;
         let n = self.r.len();
         let inv_dt2 = 1.0 / (f64::from(dt) * f64::from(dt));
@@ -560,7 +545,7 @@ impl<V: Vector> Isph<V> {
                 let vij: V3 = std::array::from_fn(|d| vi[d] - vel[j][d]);
                 div += s.mass[j] * dot3(vij, grad, dim);
             }
-            let v_wall: V3 = std::array::from_fn(|d| vi[d] + wall_shift[d]);
+            let v_wall: V3 = std::array::from_fn(|d| vi[d] - dt * g[d]);
             div += rho0 * dot3(v_wall, wall_grad[i], dim);
             // The density error is removed over τ = h/c0 or one step, whichever is longer:
             // in one step it would be a pressure ∝ 1/Δt², noise at small steps.
@@ -571,33 +556,17 @@ impl<V: Vector> Isph<V> {
     }
 
     /// Solves A x = b (b in `self.r`, x from `self.x`) by Jacobi-preconditioned conjugate
-    /// gradients; returns the iterations and the RMS residual as a density error.
-    fn conjugate_gradients(&mut self) -> (usize, f64) {
+    /// gradients, to [`TOLERANCE`] or [`MAX_ITERATIONS`].
+    fn conjugate_gradients(&mut self) {
         let n = self.r.len();
         // r = b − A x.
         self.apply(true);
         for i in 0..n {
             self.r[i] -= self.ap[i];
         }
-        // The error: the RMS of the Jacobi-scaled residual r_i/A_ii (the pressure change one
-        // more sweep would make) against the RMS pressure.
-        let scaled = |r: &[f64], diag: &[f64], x: &[f64]| {
-            let (mut e2, mut p2) = (0.0f64, 0.0f64);
-            for i in 0..r.len() {
-                if diag[i] > 0.0 {
-                    e2 += (r[i] / diag[i]).powi(2);
-                }
-                p2 += x[i] * x[i];
-            }
-            (e2 / p2.max(1e-30)).sqrt()
-        };
         let mut iterations = 0;
-        let mut error = scaled(&self.r, &self.diag, &self.x);
         let mut rz = 0.0;
-        while error > TOLERANCE && iterations < MAX_ITERATIONS {
-            for i in 0..n {
-                self.z[i] = if self.diag[i] > 0.0 { self.r[i] / self.diag[i] } else { 0.0 };
-            }
+        while self.precondition() > TOLERANCE && iterations < MAX_ITERATIONS {
             let rz_next = dot(&self.r, &self.z);
             let beta = if iterations == 0 { 0.0 } else { rz_next / rz };
             rz = rz_next;
@@ -615,9 +584,20 @@ impl<V: Vector> Isph<V> {
                 self.r[i] -= alpha * self.ap[i];
             }
             iterations += 1;
-            error = scaled(&self.r, &self.diag, &self.x);
         }
-        (iterations, error)
+    }
+
+    /// z = r/A_ii (Jacobi), and the error: the RMS of z (the pressure change one more sweep
+    /// would make) against the RMS pressure.
+    fn precondition(&mut self) -> f64 {
+        let (mut z2, mut p2) = (0.0f64, 0.0f64);
+        for i in 0..self.r.len() {
+            let z = if self.diag[i] > 0.0 { self.r[i] / self.diag[i] } else { 0.0 };
+            self.z[i] = z;
+            z2 += z * z;
+            p2 += self.x[i] * self.x[i];
+        }
+        (z2 / p2.max(1e-30)).sqrt()
     }
 
     /// The pressure acceleration of `pressure` into `self.a_p`:

@@ -101,16 +101,8 @@ impl GifWriter {
         if self.encoder.is_none() {
             self.start(image)?;
         }
-        // The fixed-size table needs no bounds checks; background pixels, most of a frame,
-        // skip the lookup (they get the entry the lookup would give).
-        let lut = &*self.lut;
-        let background = self.colours.background;
-        let background_index = lut[lut_index(background[0], background[1], background[2])];
         self.indices.resize(image.rgb.len() / 3, 0);
-        for (dst, p) in self.indices.iter_mut().zip(image.rgb.chunks_exact(3)) {
-            let (r, g, b) = (p[0], p[1], p[2]);
-            *dst = if [r, g, b] == background { background_index } else { lut[lut_index(r, g, b)] };
-        }
+        map_pixels(&self.lut, self.colours.background, &image.rgb, &mut self.indices);
         let (w, h) = (usize::from(self.width), usize::from(self.height));
         let mut frame = gif::Frame { transparent: Some(TRANSPARENT), ..gif::Frame::default() };
         self.lzw_out.clear();
@@ -201,6 +193,29 @@ fn neuquant_palette(background: Rgb, rgb: &[u8]) -> Vec<Rgb> {
     palette.extend(nq.color_map_rgb().chunks_exact(3).map(|c| [c[0], c[1], c[2]]));
     palette.truncate(usize::from(TRANSPARENT));
     palette
+}
+
+/// Maps RGB pixels to palette entries. Background pixels, most of a frame, are taken eight at
+/// a time by comparing 24 bytes with eight background pixels; they get the entry the lookup
+/// would give them.
+fn map_pixels(lut: &[u8; LUT_CELLS], background: Rgb, rgb: &[u8], indices: &mut [u8]) {
+    let lookup = |p: &[u8]| lut[lut_index(p[0], p[1], p[2])];
+    let background_index = lookup(&background);
+    let pattern: [u8; 24] = std::array::from_fn(|k| background[k % 3]);
+    let (pixels, rest) = rgb.as_chunks::<24>();
+    let (dst8, dst_rest) = indices.split_at_mut(pixels.len() * 8);
+    for (dst, eight) in dst8.as_chunks_mut::<8>().0.iter_mut().zip(pixels) {
+        if *eight == pattern {
+            *dst = [background_index; 8];
+        } else {
+            for (d, p) in dst.iter_mut().zip(eight.as_chunks::<3>().0) {
+                *d = lookup(p);
+            }
+        }
+    }
+    for (d, p) in dst_rest.iter_mut().zip(rest.as_chunks::<3>().0) {
+        *d = lookup(p);
+    }
 }
 
 /// Cells of the colour lookup table: 5 bits per channel.
@@ -328,6 +343,23 @@ mod tests {
             assert_eq!(&canvas, want);
         }
         let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn mapping_eight_at_a_time_is_the_lookup_of_each_pixel() {
+        let palette: Vec<Rgb> = vec![[10, 20, 30], [200, 0, 0], [0, 200, 0], [255, 255, 255]];
+        let lut = nearest_lut(&palette);
+        let background = [10, 20, 30];
+        // Runs of background of every phase against the 8-pixel blocks, and a ragged end.
+        let mut rgb = Vec::new();
+        for k in 0..203usize {
+            let c: Rgb = if k % 11 < 7 { background } else { [(k * 37) as u8, (k * 11) as u8, 250] };
+            rgb.extend_from_slice(&c);
+        }
+        let mut indices = vec![0; rgb.len() / 3];
+        map_pixels(&lut, background, &rgb, &mut indices);
+        let each: Vec<u8> = rgb.chunks_exact(3).map(|p| lut[lut_index(p[0], p[1], p[2])]).collect();
+        assert_eq!(indices, each);
     }
 
     #[test]

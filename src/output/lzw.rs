@@ -10,16 +10,29 @@
 const SLOT_BITS: u32 = 13;
 const EMPTY: u32 = u32::MAX;
 const MAX_CODE: u32 = 4095;
+/// Longest run string (one byte repeated) indexed per byte value.
+const RUN_CAP: usize = 256;
 
-/// Reusable encoder state (the hash table), so frames allocate nothing.
+/// Reusable encoder state (the hash table and the run index), so frames allocate nothing.
 #[derive(Debug)]
 pub struct LzwEncoder {
     slots: Vec<u32>,
+    /// `runs[b * RUN_CAP + k - 1]`: the code of byte `b` repeated `k` times, for
+    /// `k ≤ run_len[b]`. Rendered frames are mostly long runs (background, unchanged pixels);
+    /// the index lets a string of one repeated byte take its longest known code in one step
+    /// instead of one table lookup per byte. The greedy parse, and so the output, is the same:
+    /// every shorter run of the byte is in the table too.
+    runs: Vec<u16>,
+    run_len: [u16; 256],
 }
 
 impl Default for LzwEncoder {
     fn default() -> Self {
-        Self { slots: vec![EMPTY; 1 << SLOT_BITS] }
+        let mut runs = vec![0; 256 * RUN_CAP];
+        for b in 0..256 {
+            runs[b * RUN_CAP] = b as u16;
+        }
+        Self { slots: vec![EMPTY; 1 << SLOT_BITS], runs, run_len: [1; 256] }
     }
 }
 
@@ -49,6 +62,12 @@ impl BitWriter<'_> {
 }
 
 impl LzwEncoder {
+    /// Empties the string table: only the 256 roots remain.
+    fn reset(&mut self) {
+        self.slots.fill(EMPTY);
+        self.run_len = [1; 256];
+    }
+
     /// Appends the minimum code size (8) and the LZW code stream of `data` to `out`: the
     /// layout `gif::Encoder::write_lzw_pre_encoded_frame` takes.
     pub fn encode(&mut self, data: &[u8], out: &mut Vec<u8>) {
@@ -60,47 +79,72 @@ impl LzwEncoder {
         let mut width = MIN_CODE_SIZE + 1;
         let mut next = end + 1;
         w.put(clear, width);
-        self.slots.fill(EMPTY);
-        let Some((&first, rest)) = data.split_first() else {
+        self.reset();
+        if data.is_empty() {
             w.put(end, width);
             w.finish();
             return;
-        };
-        let mut prefix = u32::from(first);
+        }
         let mask = (1u32 << SLOT_BITS) - 1;
-        for &byte in rest {
-            let key = prefix << 8 | u32::from(byte);
-            let mut slot = (key.wrapping_mul(0x9E37_79B1) >> (32 - SLOT_BITS)) as usize;
-            let known = loop {
-                let entry = self.slots[slot];
-                if entry == EMPTY {
-                    break None;
-                }
-                if entry >> 12 == key {
-                    break Some(entry & 0xfff);
-                }
-                slot = (slot + 1) & mask as usize;
-            };
-            if let Some(code) = known {
-                prefix = code; // the string extends a known one
-                continue;
+        // The string being matched is `prefix` (a code); it began with `first`, and while it is
+        // `first` repeated, `run` counts the repeats (0 once it is not).
+        let mut i = 0;
+        let (mut prefix, mut first, mut run);
+        'strings: loop {
+            // A new string starts at `i`: jump over as much of a run as the table knows.
+            first = data[i];
+            let b = usize::from(first);
+            let known = usize::from(self.run_len[b]);
+            let mut k = 1;
+            while k < known && i + k < data.len() && data[i + k] == first {
+                k += 1;
             }
-            w.put(prefix, width);
-            if next > MAX_CODE {
-                // The table is full: start over. Decoders read the clear at 12 bits too.
-                w.put(clear, width);
-                self.slots.fill(EMPTY);
-                next = end + 1;
-                width = MIN_CODE_SIZE + 1;
-            } else {
-                self.slots[slot] = key << 12 | next;
-                next += 1;
-                // The decoder, one entry behind, widens when its next code needs the bit.
-                if next > 1 << width && width < 12 {
-                    width += 1;
+            prefix = u32::from(self.runs[b * RUN_CAP + k - 1]);
+            run = k;
+            i += k;
+            while i < data.len() {
+                let byte = data[i];
+                let key = prefix << 8 | u32::from(byte);
+                let mut slot = (key.wrapping_mul(0x9E37_79B1) >> (32 - SLOT_BITS)) as usize;
+                let known = loop {
+                    let entry = self.slots[slot];
+                    if entry == EMPTY {
+                        break None;
+                    }
+                    if entry >> 12 == key {
+                        break Some(entry & 0xfff);
+                    }
+                    slot = (slot + 1) & mask as usize;
+                };
+                if let Some(code) = known {
+                    prefix = code; // the string extends a known one
+                    run = if run > 0 && byte == first { run + 1 } else { 0 };
+                    i += 1;
+                    continue;
                 }
+                w.put(prefix, width);
+                if next > MAX_CODE {
+                    // The table is full: start over. Decoders read the clear at 12 bits too.
+                    w.put(clear, width);
+                    self.reset();
+                    next = end + 1;
+                    width = MIN_CODE_SIZE + 1;
+                } else {
+                    self.slots[slot] = key << 12 | next;
+                    // A run one longer than any the table had.
+                    if run > 0 && byte == first && run < RUN_CAP && run == usize::from(self.run_len[b]) {
+                        self.runs[b * RUN_CAP + run] = next as u16;
+                        self.run_len[b] += 1;
+                    }
+                    next += 1;
+                    // The decoder, one entry behind, widens when its next code needs the bit.
+                    if next > 1 << width && width < 12 {
+                        width += 1;
+                    }
+                }
+                continue 'strings;
             }
-            prefix = u32::from(byte);
+            break;
         }
         w.put(prefix, width);
         // The decoder adds an entry after the last code before it reads the end code.

@@ -141,18 +141,23 @@ fn paint_disc(rows: &mut [u8], width: usize, row0: usize, nrows: usize, disc: &D
         let half = (reach * reach - dy2).max(0.0).sqrt();
         let x0 = floor_pos(disc.x - half);
         let x1 = ceil_pos(disc.x + half).min(width);
-        let row = &mut rows[(py - row0) * width * 3..(py - row0 + 1) * width * 3];
-        for px in x0..x1 {
-            let dx = px as f32 + 0.5 - disc.x;
+        if x0 >= x1 {
+            continue;
+        }
+        let row = (py - row0) * width * 3;
+        // Pixel x as f32 counts exactly (x < 2^24), so dx is what `px as f32 + 0.5 - disc.x` is.
+        let mut fx = x0 as f32;
+        for p in rows[row + x0 * 3..row + x1 * 3].as_chunks_mut::<3>().0 {
+            let dx = fx + 0.5 - disc.x;
+            fx += 1.0;
             let d2 = dx * dx + dy2;
             // Branch-free: both coverages are computed and one is selected; a zero coverage
             // blends to the same pixel, so edge pixels need no test either.
             let edge = ((reach - d2.sqrt()).clamp(0.0, 1.0) * alpha) as i32;
             let cover = if d2 <= inner2 { full } else { edge };
-            let p = &mut row[px * 3..px * 3 + 3];
-            for c in 0..3 {
-                let dst = i32::from(p[c]);
-                p[c] = (dst + (((src[c] - dst) * cover + 128) >> 8)) as u8;
+            for (d, s) in p.iter_mut().zip(src) {
+                let dst = i32::from(*d);
+                *d = (dst + (((s - dst) * cover + 128) >> 8)) as u8;
             }
         }
     }

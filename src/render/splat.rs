@@ -39,6 +39,7 @@ pub struct Splatter {
     items: Vec<u32>,
     cursor: Vec<u32>,
     depth: Vec<f32>,
+    stamps: Option<Stamps>,
 }
 
 impl Splatter {
@@ -46,7 +47,8 @@ impl Splatter {
     pub fn paint(&mut self, rgb: &mut [u8], width: usize, height: usize, discs: &[Disc], style: Style) {
         let bands = height.div_ceil(BAND);
         let span = |d: &Disc| -> Option<(usize, usize)> {
-            let r = d.radius.max(0.5) + 0.5;
+            // The reach, and a sixteenth of a pixel for a stamp's snapped centre.
+            let r = d.radius.max(0.5) + 0.5 + 1.0 / SUBPIXEL as f32;
             let (y0, y1) = (d.y - r, d.y + r);
             let (x0, x1) = (d.x - r, d.x + r);
             if !(y1 >= 0.0 && y0 < height as f32 && x1 >= 0.0 && x0 < width as f32) {
@@ -81,6 +83,20 @@ impl Splatter {
             }
         }
         let (band_start, items) = (&self.band_start, &self.items);
+        if style == Style::Flat
+            && let Some(first) = discs.first()
+            && discs.iter().all(|d| d.radius.to_bits() == first.radius.to_bits())
+            && let Some(stamps) = Stamps::cached(&mut self.stamps, first.radius)
+        {
+            rgb.par_chunks_mut(BAND * width * 3).with_max_len(1).enumerate().for_each(|(b, rows)| {
+                let row0 = b * BAND;
+                let nrows = rows.len() / (width * 3);
+                for &i in &items[band_start[b] as usize..band_start[b + 1] as usize] {
+                    stamps.paint(rows, width, row0, nrows, &discs[i as usize]);
+                }
+            });
+            return;
+        }
         match style {
             Style::Flat => rgb.par_chunks_mut(BAND * width * 3).with_max_len(1).enumerate().for_each(|(b, rows)| {
                 let row0 = b * BAND;
@@ -155,11 +171,135 @@ fn paint_disc(rows: &mut [u8], width: usize, row0: usize, nrows: usize, disc: &D
             // blends to the same pixel, so edge pixels need no test either.
             let edge = ((reach - d2.sqrt()).clamp(0.0, 1.0) * alpha) as i32;
             let cover = if d2 <= inner2 { full } else { edge };
-            for (d, s) in p.iter_mut().zip(src) {
-                let dst = i32::from(*d);
-                *d = (dst + (((s - dst) * cover + 128) >> 8)) as u8;
+            *p = blend(*p, src, cover);
+        }
+    }
+}
+
+/// Sub-pixel positions per pixel, along each axis, a stamped disc's centre snaps to.
+const SUBPIXEL: usize = 16;
+/// Stamps are made for discs reaching at most this many pixels from the centre pixel.
+const STAMP_HALF_MAX: usize = 8;
+
+/// Precomputed coverages of one disc size at `SUBPIXEL²` sub-pixel centre positions.
+///
+/// In 2D (and orthographic 3D) every disc of a frame has the same radius, so instead of
+/// evaluating each pixel's distance and square root for every disc, a disc takes the stamp of
+/// its centre snapped to the middle of its 1/16-pixel cell (an error of at most 1/32 pixel,
+/// invisible) and only blends. The stamps are made once per radius, with the same coverage
+/// arithmetic as `paint_disc`.
+#[derive(Debug)]
+struct Stamps {
+    radius_bits: u32,
+    /// Offsets from the centre pixel run over `-half..=half` in x and y.
+    half: usize,
+    /// Per stamp and row, the columns with coverage: `first..end` in `0..side`.
+    spans: Vec<(u8, u8)>,
+    /// Per stamp, `side × side` coverages (0..=256).
+    covers: Vec<u16>,
+}
+
+impl Stamps {
+    /// The stamps for `radius`, made if the cache holds another size; `None` for discs too
+    /// large (or not finite) to be worth stamping.
+    fn cached(cache: &mut Option<Stamps>, radius: f32) -> Option<&Stamps> {
+        let reach = radius.max(0.5) + 0.5;
+        if !(reach.is_finite() && reach + 0.5 <= STAMP_HALF_MAX as f32) {
+            return None;
+        }
+        if cache.as_ref().is_none_or(|s| s.radius_bits != radius.to_bits()) {
+            *cache = Some(Self::new(radius));
+        }
+        cache.as_ref()
+    }
+
+    fn new(radius: f32) -> Self {
+        let pen = Pen::new(radius);
+        // Pixels with coverage lie within reach of the centre, which is inside the centre pixel.
+        let half = ceil_pos(pen.reach + 0.5);
+        let side = 2 * half + 1;
+        let mut spans = Vec::with_capacity(SUBPIXEL * SUBPIXEL * side);
+        let mut covers = Vec::with_capacity(SUBPIXEL * SUBPIXEL * side * side);
+        for qy in 0..SUBPIXEL {
+            for qx in 0..SUBPIXEL {
+                let (sx, sy) = ((qx as f32 + 0.5) / SUBPIXEL as f32, (qy as f32 + 0.5) / SUBPIXEL as f32);
+                for oy in 0..side {
+                    let dy = (oy as f32 - half as f32) + 0.5 - sy;
+                    let row: Vec<u16> =
+                        (0..side).map(|ox| pen.cover((ox as f32 - half as f32) + 0.5 - sx, dy * dy) as u16).collect();
+                    let first = row.iter().position(|&c| c > 0).unwrap_or(0);
+                    let end = row.iter().rposition(|&c| c > 0).map_or(0, |l| l + 1);
+                    spans.push((first as u8, end as u8));
+                    covers.extend(row);
+                }
             }
         }
+        Self { radius_bits: radius.to_bits(), half, spans, covers }
+    }
+
+    /// Blends the stamp of `disc` into the band's rows `row0..row0 + nrows`.
+    #[inline]
+    fn paint(&self, rows: &mut [u8], width: usize, row0: usize, nrows: usize, disc: &Disc) {
+        let (fx, fy) = (disc.x.floor(), disc.y.floor());
+        let cell = |f: f32| ((f * SUBPIXEL as f32) as usize).min(SUBPIXEL - 1);
+        let (qx, qy) = (cell(disc.x - fx), cell(disc.y - fy));
+        let side = 2 * self.half + 1;
+        let stamp = (qy * SUBPIXEL + qx) * side;
+        // The stamp's top-left pixel; the disc is on screen, so these are small.
+        let (left, top) = (fx as i64 - self.half as i64, fy as i64 - self.half as i64);
+        let src = disc.rgb.map(i32::from);
+        let oy0 = (row0 as i64 - top).max(0) as usize;
+        let oy1 = ((row0 + nrows) as i64 - top).clamp(0, side as i64) as usize;
+        for oy in oy0..oy1 {
+            let (first, end) = self.spans[stamp + oy];
+            let x0 = (left + i64::from(first)).max(0);
+            let x1 = (left + i64::from(end)).min(width as i64);
+            if x0 >= x1 {
+                continue;
+            }
+            let (x0, x1) = (x0 as usize, x1 as usize);
+            let covers = &self.covers[(stamp + oy) * side..][(x0 as i64 - left) as usize..(x1 as i64 - left) as usize];
+            let row = ((top + oy as i64) as usize - row0) * width * 3;
+            for (p, &cover) in rows[row + x0 * 3..row + x1 * 3].as_chunks_mut::<3>().0.iter_mut().zip(covers) {
+                *p = blend(*p, src, i32::from(cover));
+            }
+        }
+    }
+}
+
+/// `src` over `dst` at `cover`/256, in 8-bit fixed point; written out per channel, as a loop
+/// over three it ran half as fast.
+#[inline(always)]
+fn blend(dst: [u8; 3], src: [i32; 3], cover: i32) -> [u8; 3] {
+    let one = |d: u8, s: i32| {
+        let d = i32::from(d);
+        (d + (((s - d) * cover + 128) >> 8)) as u8
+    };
+    [one(dst[0], src[0]), one(dst[1], src[1]), one(dst[2], src[2])]
+}
+
+/// One disc size's coverage constants.
+struct Pen {
+    reach: f32,
+    inner2: f32,
+    alpha: f32,
+    full: i32,
+}
+
+impl Pen {
+    fn new(radius: f32) -> Self {
+        let r = radius.max(0.5);
+        let alpha = (radius / r).powi(2) * 256.0;
+        let inner = (r - 0.5).max(0.0);
+        Self { reach: r + 0.5, inner2: inner * inner, alpha, full: alpha as i32 }
+    }
+
+    /// Coverage of the pixel `dx` from the centre horizontally (`dy2`: its squared vertical
+    /// distance), as `paint_disc` computes it.
+    fn cover(&self, dx: f32, dy2: f32) -> i32 {
+        let d2 = dx * dx + dy2;
+        let edge = ((self.reach - d2.sqrt()).clamp(0.0, 1.0) * self.alpha) as i32;
+        if d2 <= self.inner2 { self.full } else { edge }
     }
 }
 
@@ -240,6 +380,51 @@ mod tests {
         // unit of perimeter; 1 % of 314 px² allows for the u8 rounding along the edge.
         assert!((covered - area).abs() < 0.01 * area, "{covered} vs {area}");
         assert_eq!(&img[(30 * w + 32) * 3..(30 * w + 32) * 3 + 3], &[255, 255, 255]);
+    }
+
+    #[test]
+    fn stamps_match_exact_discs_within_their_snapping() {
+        // Small discs (the usual 2D frame) take the stamp path; each one alone on black is
+        // compared with the exact per-pixel path. The centre snaps by at most 1/32 pixel per
+        // axis, so a pixel's distance moves by at most √2/32 px and its coverage by at most
+        // 256·√2/32 ≈ 11.3 of 256: a channel of 255 by at most 12 after rounding.
+        let (w, h) = (48, 40);
+        let mut state = 7u32;
+        let mut rnd = || {
+            state ^= state << 13;
+            state ^= state >> 17;
+            state ^= state << 5;
+            state as f32 / u32::MAX as f32
+        };
+        for radius in [0.3f32, 1.7, 3.2, 6.4] {
+            for _ in 0..40 {
+                // Centres anywhere, including across the image and band edges.
+                let disc = Disc {
+                    x: -3.0 + 54.0 * rnd(),
+                    y: -3.0 + 46.0 * rnd(),
+                    radius,
+                    rgb: [255, 255, 255],
+                    depth: 0.0,
+                    world_radius: 0.0,
+                };
+                let mut stamped = vec![0u8; w * h * 3];
+                let mut splatter = Splatter::default();
+                splatter.paint(&mut stamped, w, h, &[disc], Style::Flat);
+                assert!(splatter.stamps.is_some(), "radius {radius} is stamped");
+                let mut exact = vec![0u8; w * h * 3];
+                for (b, rows) in exact.chunks_mut(BAND * w * 3).enumerate() {
+                    paint_disc(rows, w, b * BAND, rows.len() / (w * 3), &disc);
+                }
+                let worst = stamped.iter().zip(&exact).map(|(a, b)| a.abs_diff(*b)).max().unwrap();
+                assert!(worst <= 12, "radius {radius} at ({}, {}): differs by {worst}", disc.x, disc.y);
+                let sum = |img: &[u8]| img.iter().step_by(3).map(|&v| f64::from(v)).sum::<f64>();
+                // The covered area moves by at most the perimeter times the shift (and a pixel
+                // of rounding).
+                let perimeter = 2.0 * std::f64::consts::PI * f64::from(radius.max(0.5) + 0.5);
+                let bound = 255.0 * (perimeter * std::f64::consts::SQRT_2 / 32.0 + 1.0);
+                assert!((sum(&stamped) - sum(&exact)).abs() <= bound, "radius {radius}: area");
+            }
+        }
     }
 
     #[test]

@@ -117,11 +117,13 @@ impl GifWriter {
                     self.lzw.encode(&[TRANSPARENT], &mut self.lzw_out);
                 }
                 Some((x0, y0, x1, y1)) => {
-                    self.sub.clear();
-                    for y in y0..y1 {
+                    self.sub.resize((x1 - x0) * (y1 - y0), 0);
+                    for (dst, y) in self.sub.chunks_exact_mut(x1 - x0).zip(y0..y1) {
                         let row = y * w;
                         let (now, before) = (&self.indices[row + x0..row + x1], &self.previous[row + x0..row + x1]);
-                        self.sub.extend(now.iter().zip(before).map(|(&i, &p)| if i == p { TRANSPARENT } else { i }));
+                        for ((d, &i), &p) in dst.iter_mut().zip(now).zip(before) {
+                            *d = if i == p { TRANSPARENT } else { i };
+                        }
                     }
                     (frame.left, frame.top) = (x0 as u16, y0 as u16);
                     (frame.width, frame.height) = ((x1 - x0) as u16, (y1 - y0) as u16);
@@ -157,13 +159,42 @@ fn changed_rect(a: &[u8], b: &[u8], w: usize, h: usize) -> Option<(usize, usize,
     let (mut x0, mut x1) = (w, 0);
     for &y in &rows {
         let (ra, rb) = (&a[y * w..(y + 1) * w], &b[y * w..(y + 1) * w]);
-        if let Some(first) = ra.iter().zip(rb).position(|(p, q)| p != q) {
-            x0 = x0.min(first);
-            let last = w - 1 - ra.iter().rev().zip(rb.iter().rev()).position(|(p, q)| p != q).unwrap_or(0);
-            x1 = x1.max(last + 1);
+        // Only the part not yet inside [x0, x1) can widen it.
+        if let Some(first) = first_difference(&ra[..x0.min(w)], &rb[..x0.min(w)]) {
+            x0 = first;
+        }
+        let from = x1.max(x0);
+        if let Some(last) = last_difference(&ra[from..], &rb[from..]) {
+            x1 = from + last + 1;
         }
     }
     Some((x0, y0, x1, y1 + 1))
+}
+
+/// The first index where `a` and `b` (of equal length) differ, comparing eight bytes at a time.
+fn first_difference(a: &[u8], b: &[u8]) -> Option<usize> {
+    let (wa, ra) = a.as_chunks::<8>();
+    let (wb, rb) = b.as_chunks::<8>();
+    for (k, (p, q)) in wa.iter().zip(wb).enumerate() {
+        let differ = u64::from_le_bytes(*p) ^ u64::from_le_bytes(*q);
+        if differ != 0 {
+            return Some(8 * k + (differ.trailing_zeros() / 8) as usize);
+        }
+    }
+    ra.iter().zip(rb).position(|(p, q)| p != q).map(|i| 8 * wa.len() + i)
+}
+
+/// The last index where `a` and `b` (of equal length) differ, eight bytes at a time.
+fn last_difference(a: &[u8], b: &[u8]) -> Option<usize> {
+    let (ra, wa) = a.as_rchunks::<8>();
+    let (rb, wb) = b.as_rchunks::<8>();
+    for (k, (p, q)) in wa.iter().zip(wb).enumerate().rev() {
+        let differ = u64::from_le_bytes(*p) ^ u64::from_le_bytes(*q);
+        if differ != 0 {
+            return Some(ra.len() + 8 * k + 7 - (differ.leading_zeros() / 8) as usize);
+        }
+    }
+    ra.iter().zip(rb).rposition(|(p, q)| p != q)
 }
 
 /// Background first, then each drawn colour at full coverage and blended over the background
@@ -370,5 +401,26 @@ mod tests {
         b[5 + 1] = 1; // (1, 1)
         b[3 * 5 + 3] = 1; // (3, 3)
         assert_eq!(changed_rect(&a, &b, 5, 4), Some((1, 1, 4, 4)));
+        // Sparse differences in a frame whose rows are not a multiple of eight bytes: the
+        // word-at-a-time search gives the bounding box of the differing pixels.
+        let (w, h) = (53usize, 17usize);
+        let mut state = 3u32;
+        for _ in 0..200 {
+            let a: Vec<u8> = (0..w * h).map(|i| (i % 7) as u8).collect();
+            let mut b = a.clone();
+            let mut expect: Option<(usize, usize, usize, usize)> = None;
+            for _ in 0..(state % 4) {
+                state ^= state << 13;
+                state ^= state >> 17;
+                state ^= state << 5;
+                let (x, y) = (state as usize % w, (state >> 8) as usize % h);
+                b[y * w + x] ^= 0x40;
+                expect = Some(expect.map_or((x, y, x + 1, y + 1), |(x0, y0, x1, y1)| {
+                    (x0.min(x), y0.min(y), x1.max(x + 1), y1.max(y + 1))
+                }));
+            }
+            state = state.wrapping_mul(747_796_405).wrapping_add(1);
+            assert_eq!(changed_rect(&a, &b, w, h), expect);
+        }
     }
 }

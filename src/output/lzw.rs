@@ -87,18 +87,14 @@ impl LzwEncoder {
         }
         let mask = (1u32 << SLOT_BITS) - 1;
         // The string being matched is `prefix` (a code); it began with `first`, and while it is
-        // `first` repeated, `run` counts the repeats (0 once it is not).
+        // the longest indexed run of `first`, `run` is its length (0 once it is not).
         let mut i = 0;
         let (mut prefix, mut first, mut run);
         'strings: loop {
             // A new string starts at `i`: jump over as much of a run as the table knows.
             first = data[i];
             let b = usize::from(first);
-            let known = usize::from(self.run_len[b]);
-            let mut k = 1;
-            while k < known && i + k < data.len() && data[i + k] == first {
-                k += 1;
-            }
+            let k = run_length(&data[i..], usize::from(self.run_len[b]));
             prefix = u32::from(self.runs[b * RUN_CAP + k - 1]);
             run = k;
             i += k;
@@ -117,8 +113,10 @@ impl LzwEncoder {
                     slot = (slot + 1) & mask as usize;
                 };
                 if let Some(code) = known {
-                    prefix = code; // the string extends a known one
-                    run = if run > 0 && byte == first { run + 1 } else { 0 };
+                    // The string extends a known one, and is no longer an indexed run: the
+                    // jump took the longest run the index has (or the run ended there).
+                    prefix = code;
+                    run = 0;
                     i += 1;
                     continue;
                 }
@@ -132,7 +130,7 @@ impl LzwEncoder {
                 } else {
                     self.slots[slot] = key << 12 | next;
                     // A run one longer than any the table had.
-                    if run > 0 && byte == first && run < RUN_CAP && run == usize::from(self.run_len[b]) {
+                    if run > 0 && byte == first && run < RUN_CAP {
                         self.runs[b * RUN_CAP + run] = next as u16;
                         self.run_len[b] += 1;
                     }
@@ -154,6 +152,27 @@ impl LzwEncoder {
         w.put(end, width);
         w.finish();
     }
+}
+
+/// How many of the first `limit` bytes of `data` (at least 1) equal `data[0]`, eight at a time.
+#[inline(always)]
+fn run_length(data: &[u8], limit: usize) -> usize {
+    let limit = limit.min(data.len());
+    let first = data[0];
+    let pattern = u64::from_le_bytes([first; 8]);
+    let mut k = 1;
+    while k + 8 <= limit {
+        let word = u64::from_le_bytes(data[k..k + 8].try_into().expect("eight bytes"));
+        let differ = word ^ pattern;
+        if differ != 0 {
+            return k + (differ.trailing_zeros() / 8) as usize;
+        }
+        k += 8;
+    }
+    while k < limit && data[k] == first {
+        k += 1;
+    }
+    k
 }
 
 #[cfg(test)]

@@ -10,9 +10,10 @@ use crate::render::Image;
 
 pub fn write(path: &Path, image: &Image) -> Result<(), OutputError> {
     let mut file = AtomicFile::create(path)?;
-    // Fast compression and the Up filter: frames are many and large, and measured on the dam
-    // break, adaptive filtering saves 3 % of size for 1.7 times the time.
-    PngEncoder::new_with_quality(file.writer(), CompressionType::Fast, FilterType::Up)
+    // Fast compression and the Sub filter: frames are many and large. Measured on the 181 dam
+    // break frames (medians of 15): Sub 0.32 ms a frame and 51 KB, Up 0.34 ms and 52 KB, no
+    // filter 0.31 ms and 55 KB; adaptive filtering saved 3 % of size for 1.7 times the time.
+    PngEncoder::new_with_quality(file.writer(), CompressionType::Fast, FilterType::Sub)
         .write_image(&image.rgb, image.width, image.height, image::ExtendedColorType::Rgb8)
         .map_err(|e| OutputError::new("cannot encode PNG", path, std::io::Error::other(e)))?;
     file.commit()

@@ -197,7 +197,14 @@ struct Stamps {
     spans: Vec<(u8, u8)>,
     /// Per stamp, `side × side` coverages (0..=256).
     covers: Vec<u16>,
+    /// Per stamp row, its coverages from `first` on in windows of `WINDOW` pixels, each
+    /// repeated for the three channels (0 past `end`): `windows` per row.
+    wide: Vec<[u16; 3 * WINDOW]>,
+    windows: usize,
 }
+
+/// Pixels blended at once by the stamp path, as 8 × 3 lanes of u16.
+const WINDOW: usize = 8;
 
 impl Stamps {
     /// The stamps for `radius`, made if the cache holds another size; `None` for discs too
@@ -234,7 +241,17 @@ impl Stamps {
                 }
             }
         }
-        Self { radius_bits: radius.to_bits(), half, spans, covers }
+        let windows = side.div_ceil(WINDOW);
+        let mut wide = Vec::with_capacity(spans.len() * windows);
+        for (row, &(first, _)) in spans.iter().enumerate() {
+            let covers = &covers[row * side..(row + 1) * side];
+            for w in 0..windows {
+                wide.push(std::array::from_fn(|k| {
+                    covers.get(usize::from(first) + w * WINDOW + k / 3).copied().unwrap_or(0)
+                }));
+            }
+        }
+        Self { radius_bits: radius.to_bits(), half, spans, covers, wide, windows }
     }
 
     /// Blends the stamp of `disc` into the band's rows `row0..row0 + nrows`.
@@ -248,23 +265,51 @@ impl Stamps {
         // The stamp's top-left pixel; the disc is on screen, so these are small.
         let (left, top) = (fx as i64 - self.half as i64, fy as i64 - self.half as i64);
         let src = disc.rgb.map(i32::from);
+        let [r, g, b] = disc.rgb.map(u16::from);
+        let src_wide = [r, g, b, r, g, b, r, g, b, r, g, b, r, g, b, r, g, b, r, g, b, r, g, b];
         let oy0 = (row0 as i64 - top).max(0) as usize;
         let oy1 = ((row0 + nrows) as i64 - top).clamp(0, side as i64) as usize;
         for oy in oy0..oy1 {
             let (first, end) = self.spans[stamp + oy];
-            let x0 = (left + i64::from(first)).max(0);
+            let row = ((top + oy as i64) as usize - row0) * width * 3;
+            // Whole windows inside the image: blended a window at a time (pixels past `end`
+            // have coverage 0 and keep their value).
+            let start = left + i64::from(first);
+            let windows = (usize::from(end - first)).div_ceil(WINDOW);
+            if end > first && start >= 0 && start as usize + windows * WINDOW <= width {
+                let at = row + start as usize * 3;
+                let wide = &self.wide[(stamp + oy) * self.windows..][..windows];
+                for (dst, cover) in
+                    rows[at..at + windows * 3 * WINDOW].as_chunks_mut::<{ 3 * WINDOW }>().0.iter_mut().zip(wide)
+                {
+                    blend_window(dst, &src_wide, cover);
+                }
+                continue;
+            }
+            let x0 = start.max(0);
             let x1 = (left + i64::from(end)).min(width as i64);
             if x0 >= x1 {
                 continue;
             }
             let (x0, x1) = (x0 as usize, x1 as usize);
             let covers = &self.covers[(stamp + oy) * side..][(x0 as i64 - left) as usize..(x1 as i64 - left) as usize];
-            let row = ((top + oy as i64) as usize - row0) * width * 3;
             for (p, &cover) in rows[row + x0 * 3..row + x1 * 3].as_chunks_mut::<3>().0.iter_mut().zip(covers) {
                 *p = blend(*p, src, i32::from(cover));
             }
         }
     }
+}
+
+/// [`blend`] of a window of pixels, in u16 lanes the compiler vectorises: d + ⌊((s − d)c + 128)/256⌋
+/// is ⌊(d(256 − c) + sc + 128)/256⌋, whose terms are non-negative and below 2^16.
+#[inline(always)]
+fn blend_window(dst: &mut [u8; 3 * WINDOW], src: &[u16; 3 * WINDOW], cover: &[u16; 3 * WINDOW]) {
+    let d: [u16; 3 * WINDOW] = dst.map(u16::from);
+    let mut sum = [0u16; 3 * WINDOW];
+    for k in 0..3 * WINDOW {
+        sum[k] = d[k] * (256 - cover[k]) + src[k] * cover[k] + 128;
+    }
+    *dst = sum.map(|v| (v >> 8) as u8);
 }
 
 /// `src` over `dst` at `cover`/256, in 8-bit fixed point; written out per channel, as a loop
@@ -380,6 +425,22 @@ mod tests {
         // unit of perimeter; 1 % of 314 px² allows for the u8 rounding along the edge.
         assert!((covered - area).abs() < 0.01 * area, "{covered} vs {area}");
         assert_eq!(&img[(30 * w + 32) * 3..(30 * w + 32) * 3 + 3], &[255, 255, 255]);
+    }
+
+    #[test]
+    fn window_blend_is_the_per_pixel_blend() {
+        // Every coverage, over a spread of destination and source values: the u16 form is
+        // the same integer arithmetic as `blend`, not an approximation of it.
+        for c in 0..=256u16 {
+            for d in (0..=255u8).step_by(3) {
+                for s in [0u8, 1, 77, 128, 254, 255] {
+                    let mut window = [d; 3 * WINDOW];
+                    blend_window(&mut window, &[u16::from(s); 3 * WINDOW], &[c; 3 * WINDOW]);
+                    let want = blend([d; 3], [i32::from(s); 3], i32::from(c))[0];
+                    assert!(window.iter().all(|&v| v == want), "d {d} s {s} c {c}: {} vs {want}", window[0]);
+                }
+            }
+        }
     }
 
     #[test]

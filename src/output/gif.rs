@@ -5,7 +5,7 @@
 //! The palette comes from the colours a frame can hold when the renderer can list them (a colour
 //! map: hues, speed ramp, fluid colours, their depth shades), plus their anti-aliased blends
 //! with the background; otherwise (random colours) from NeuQuant run once on the first frame.
-//! Pixels map to palette entries through a 32×32×32 lookup table of nearest entries, and the
+//! Pixels map to palette entries through a 32×32×32 lookup table of nearest entries (each cell searched when first met), and the
 //! changed rectangle is compressed by the LZW encoder in `lzw.rs`, 1.8 times faster than the `gif` crate's
 //! encoder on dam-break frames (and the files decode to the same frames).
 //!
@@ -37,7 +37,7 @@ pub struct GifWriter {
     encoder: Option<gif::Encoder<AtomicFile>>,
     file: Option<AtomicFile>,
     colours: FrameColours,
-    lut: Box<[u8; LUT_CELLS]>,
+    lut: NearestLut,
     width: u16,
     height: u16,
     previous: Vec<u8>,
@@ -65,7 +65,7 @@ impl GifWriter {
             encoder: None,
             file: Some(file),
             colours,
-            lut: Box::new([0; LUT_CELLS]),
+            lut: NearestLut::new(&[]),
             width: w,
             height: h,
             previous: Vec::new(),
@@ -86,7 +86,7 @@ impl GifWriter {
             Some(drawn) => blend_palette(self.colours.background, drawn),
             None => neuquant_palette(self.colours.background, &first.rgb),
         };
-        self.lut = nearest_lut(&palette);
+        self.lut = NearestLut::new(&palette);
         let mut flat: Vec<u8> = palette.iter().flatten().copied().collect();
         flat.resize(256 * 3, 0);
         let file = self.file.take().expect("started once");
@@ -102,7 +102,7 @@ impl GifWriter {
             self.start(image)?;
         }
         self.indices.resize(image.rgb.len() / 3, 0);
-        map_pixels(&self.lut, self.colours.background, &image.rgb, &mut self.indices);
+        map_pixels(&mut self.lut, self.colours.background, &image.rgb, &mut self.indices);
         let (w, h) = (usize::from(self.width), usize::from(self.height));
         let mut frame = gif::Frame { transparent: Some(TRANSPARENT), ..gif::Frame::default() };
         self.lzw_out.clear();
@@ -229,8 +229,8 @@ fn neuquant_palette(background: Rgb, rgb: &[u8]) -> Vec<Rgb> {
 /// Maps RGB pixels to palette entries. Background pixels, most of a frame, are taken eight at
 /// a time by comparing 24 bytes with eight background pixels; they get the entry the lookup
 /// would give them.
-fn map_pixels(lut: &[u8; LUT_CELLS], background: Rgb, rgb: &[u8], indices: &mut [u8]) {
-    let lookup = |p: &[u8]| lut[lut_index(p[0], p[1], p[2])];
+fn map_pixels(lut: &mut NearestLut, background: Rgb, rgb: &[u8], indices: &mut [u8]) {
+    let mut lookup = |p: &[u8]| lut.get(lut_index(p[0], p[1], p[2]));
     let background_index = lookup(&background);
     let pattern: [u8; 24] = std::array::from_fn(|k| background[k % 3]);
     let (pixels, rest) = rgb.as_chunks::<24>();
@@ -257,26 +257,48 @@ fn lut_index(r: u8, g: u8, b: u8) -> usize {
     (usize::from(r >> 3) << 10) | (usize::from(g >> 3) << 5) | usize::from(b >> 3)
 }
 
-/// For every 5-bit-per-channel cell, the palette entry nearest its centre (the first of equals).
-///
-/// Each distance is packed with its entry's index as `d << 8 | k`, so one vectorised minimum
-/// gives the nearest entry and breaks ties toward the lower index: 32 768 cells × 255 entries in
-/// a few milliseconds rather than tens.
-fn nearest_lut(palette: &[Rgb]) -> Box<[u8; LUT_CELLS]> {
-    let channel = |c: usize| -> Vec<i32> { palette.iter().map(|p| i32::from(p[c])).collect() };
-    let (pr, pg, pb) = (channel(0), channel(1), channel(2));
-    let index: Vec<i32> = (0..palette.len() as i32).collect();
-    let mut lut = Box::new([0u8; LUT_CELLS]);
-    for (cell, entry) in lut.iter_mut().enumerate() {
-        let [r, g, b] = [cell >> 10, (cell >> 5) & 31, cell & 31].map(|v| (v << 3 | 4) as i32);
-        // Distances are at most 3 × 255², well below 2^23: the packed value fits an i32.
-        let packed = pr.iter().zip(&pg).zip(&pb).zip(&index).map(|(((&pr, &pg), &pb), &k)| {
-            let d = (r - pr) * (r - pr) + (g - pg) * (g - pg) + (b - pb) * (b - pb);
-            d << 8 | k
-        });
-        *entry = (packed.min().unwrap_or(0) & 0xff) as u8;
+/// For each 5-bit-per-channel cell, the palette entry nearest its centre (the first of equals),
+/// found when a frame first has a pixel in the cell: a run meets a few thousand of the 32 768
+/// cells, and searching them all took a few milliseconds at the start of every GIF.
+#[derive(Debug)]
+struct NearestLut {
+    /// The palette's channels, for the search.
+    channels: [Vec<i32>; 3],
+    cells: Box<[u8; LUT_CELLS]>,
+}
+
+/// A cell not searched yet: the transparent slot is never a nearest entry.
+const UNKNOWN: u8 = TRANSPARENT;
+
+impl NearestLut {
+    fn new(palette: &[Rgb]) -> Self {
+        let channel = |c: usize| -> Vec<i32> { palette.iter().map(|p| i32::from(p[c])).collect() };
+        Self { channels: [channel(0), channel(1), channel(2)], cells: Box::new([UNKNOWN; LUT_CELLS]) }
     }
-    lut
+
+    #[inline(always)]
+    fn get(&mut self, cell: usize) -> u8 {
+        match self.cells[cell] {
+            UNKNOWN => self.search(cell),
+            entry => entry,
+        }
+    }
+
+    /// Each distance is packed with its entry's index as `d << 8 | k`, so one vectorised
+    /// minimum gives the nearest entry and breaks ties toward the lower index.
+    #[cold]
+    fn search(&mut self, cell: usize) -> u8 {
+        let [r, g, b] = [cell >> 10, (cell >> 5) & 31, cell & 31].map(|v| (v << 3 | 4) as i32);
+        let [pr, pg, pb] = &self.channels;
+        // Distances are at most 3 × 255², well below 2^23: the packed value fits an i32.
+        let packed = pr.iter().zip(pg).zip(pb).enumerate().map(|(k, ((&pr, &pg), &pb))| {
+            let d = (r - pr) * (r - pr) + (g - pg) * (g - pg) + (b - pb) * (b - pb);
+            d << 8 | k as i32
+        });
+        let entry = (packed.min().unwrap_or(0) & 0xff) as u8;
+        self.cells[cell] = entry;
+        entry
+    }
 }
 
 /// Centiseconds that frame `k` stays on screen at `fps`.
@@ -310,11 +332,11 @@ mod tests {
         let p = blend_palette([0, 0, 0], &drawn);
         assert!(p.len() <= 255);
         assert_eq!(p[0], [0, 0, 0]);
-        let lut = nearest_lut(&p);
+        let mut lut = NearestLut::new(&p);
         // A drawn colour and a half-covered edge of it map to close entries.
-        let full = p[usize::from(lut[lut_index(0, 100, 200)])];
+        let full = p[usize::from(lut.get(lut_index(0, 100, 200)))];
         assert!(full.iter().zip([0u8, 100, 200]).all(|(a, b)| a.abs_diff(b) <= 8), "{full:?}");
-        let edge = p[usize::from(lut[lut_index(0, 50, 100)])];
+        let edge = p[usize::from(lut.get(lut_index(0, 50, 100)))];
         assert!(edge.iter().zip([0u8, 50, 100]).all(|(a, b)| a.abs_diff(b) <= 8), "{edge:?}");
     }
 
@@ -323,12 +345,13 @@ mod tests {
         let drawn: Vec<Rgb> =
             (0..300u32).map(|i| [(i * 7 % 256) as u8, (i * 13 % 256) as u8, (i * 29 % 256) as u8]).collect();
         let palette = blend_palette([10, 20, 30], &drawn);
-        let lut = nearest_lut(&palette);
+        let mut lut = NearestLut::new(&palette);
         for cell in (0..32 * 32 * 32).step_by(7) {
             let centre = [cell >> 10, (cell >> 5) & 31, cell & 31].map(|v| (v << 3 | 4) as i32);
             let d = |p: &Rgb| (0..3).map(|c| (centre[c] - i32::from(p[c])).pow(2)).sum::<i32>();
             let best = (0..palette.len()).min_by_key(|&k| (d(&palette[k]), k)).unwrap();
-            assert_eq!(usize::from(lut[cell]), best, "cell {cell}");
+            assert_eq!(usize::from(lut.get(cell)), best, "cell {cell}");
+            assert_eq!(usize::from(lut.get(cell)), best, "cell {cell}, found again");
         }
     }
 
@@ -379,7 +402,7 @@ mod tests {
     #[test]
     fn mapping_eight_at_a_time_is_the_lookup_of_each_pixel() {
         let palette: Vec<Rgb> = vec![[10, 20, 30], [200, 0, 0], [0, 200, 0], [255, 255, 255]];
-        let lut = nearest_lut(&palette);
+        let mut lut = NearestLut::new(&palette);
         let background = [10, 20, 30];
         // Runs of background of every phase against the 8-pixel blocks, and a ragged end.
         let mut rgb = Vec::new();
@@ -388,8 +411,8 @@ mod tests {
             rgb.extend_from_slice(&c);
         }
         let mut indices = vec![0; rgb.len() / 3];
-        map_pixels(&lut, background, &rgb, &mut indices);
-        let each: Vec<u8> = rgb.chunks_exact(3).map(|p| lut[lut_index(p[0], p[1], p[2])]).collect();
+        map_pixels(&mut lut, background, &rgb, &mut indices);
+        let each: Vec<u8> = rgb.chunks_exact(3).map(|p| lut.get(lut_index(p[0], p[1], p[2]))).collect();
         assert_eq!(indices, each);
     }
 

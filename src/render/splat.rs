@@ -128,6 +128,13 @@ fn floor_pos(x: f32) -> usize {
     x.max(0.0) as usize
 }
 
+/// ⌊x⌋ for |x| < 2^23 (on-screen discs), likewise.
+#[inline(always)]
+fn floor(x: f32) -> f32 {
+    let t = x as i32 as f32;
+    if t > x { t - 1.0 } else { t }
+}
+
 /// ⌈x⌉ for x ≥ 0, likewise.
 #[inline(always)]
 fn ceil_pos(x: f32) -> usize {
@@ -257,7 +264,7 @@ impl Stamps {
     /// Blends the stamp of `disc` into the band's rows `row0..row0 + nrows`.
     #[inline]
     fn paint(&self, rows: &mut [u8], width: usize, row0: usize, nrows: usize, disc: &Disc) {
-        let (fx, fy) = (disc.x.floor(), disc.y.floor());
+        let (fx, fy) = (floor(disc.x), floor(disc.y));
         let cell = |f: f32| ((f * SUBPIXEL as f32) as usize).min(SUBPIXEL - 1);
         let (qx, qy) = (cell(disc.x - fx), cell(disc.y - fy));
         let side = 2 * self.half + 1;
@@ -304,12 +311,11 @@ impl Stamps {
 /// is ⌊(d(256 − c) + sc + 128)/256⌋, whose terms are non-negative and below 2^16.
 #[inline(always)]
 fn blend_window(dst: &mut [u8; 3 * WINDOW], src: &[u16; 3 * WINDOW], cover: &[u16; 3 * WINDOW]) {
-    let d: [u16; 3 * WINDOW] = dst.map(u16::from);
-    let mut sum = [0u16; 3 * WINDOW];
+    let mut out = [0u8; 3 * WINDOW];
     for k in 0..3 * WINDOW {
-        sum[k] = d[k] * (256 - cover[k]) + src[k] * cover[k] + 128;
+        out[k] = ((u16::from(dst[k]) * (256 - cover[k]) + src[k] * cover[k] + 128) >> 8) as u8;
     }
-    *dst = sum.map(|v| (v >> 8) as u8);
+    *dst = out;
 }
 
 /// `src` over `dst` at `cover`/256, in 8-bit fixed point; written out per channel, as a loop

@@ -60,14 +60,23 @@ pub fn speed(opts: &SpeedOptions) -> Result<String> {
     let mut rows = Vec::new();
     let mut speedups = Vec::new();
     let mut frame_cost: Vec<(&str, Option<Run>, Option<Run>)> = Vec::new();
+    // Rounds over every configuration, so the runs compared in a ratio (frames against none,
+    // one thread against two) are side by side in time on a machine whose speed drifts.
+    let configs: Vec<(usize, u16)> =
+        CASES.iter().enumerate().flat_map(|(c, case)| case.threads.iter().map(move |&t| (c, t))).collect();
+    let reps = opts.reps.max(1);
+    let mut all: Vec<Vec<Run>> = vec![Vec::new(); configs.len()];
+    for rep in 0..reps {
+        for (k, &(c, threads)) in configs.iter().enumerate() {
+            eprintln!("bench: {} on {threads} thread(s), run {}/{reps}", CASES[c].scene, rep + 1);
+            all[k].push(run_case(&exe, &tmp, &CASES[c], threads, opts.quick)?);
+        }
+    }
+    let mut all = all.into_iter();
     for case in CASES {
         let mut per_thread = Vec::new();
         for &threads in case.threads {
-            let mut runs = Vec::new();
-            for rep in 0..opts.reps.max(1) {
-                eprintln!("bench: {} on {threads} thread(s), run {}/{}", case.scene, rep + 1, opts.reps.max(1));
-                runs.push(run_case(&exe, &tmp, case, threads, opts.quick)?);
-            }
+            let mut runs = all.next().expect("one list of runs per configuration");
             runs.sort_by(|a, b| a.wall_s.total_cmp(&b.wall_s));
             let median = runs[runs.len() / 2].clone();
             per_thread.push((threads, median.clone()));
@@ -105,7 +114,8 @@ pub fn speed(opts: &SpeedOptions) -> Result<String> {
         if opts.quick { " QUICK MODE: short runs, not a measurement." } else { "" }
     ));
     out.push_str(&format!(
-        "Medians of {} runs per row, each a whole `liquidlight render` process timed from outside.\n\n",
+        "Medians of {} runs per row, each a whole `liquidlight render` process timed from outside; \
+         the runs go in rounds over all rows, so rows compared in a ratio ran side by side.\n\n",
         opts.reps.max(1)
     ));
     out.push_str("| scene | threads | particles | neighbours | candidates | steps | wall s | M particle-steps/s | ns per pair | grid / density / forces / integrate / render / encode % | peak RSS | bytes per particle |\n");

@@ -5,9 +5,10 @@
 //! The palette comes from the colours a frame can hold when the renderer can list them (a colour
 //! map: hues, speed ramp, fluid colours, their depth shades), plus their anti-aliased blends
 //! with the background; otherwise (random colours) from NeuQuant run once on the first frame.
-//! Pixels map to palette entries through a 32×32×32 lookup table of nearest entries (each cell searched when first met), and the
-//! changed rectangle is compressed by the LZW encoder in `lzw.rs`, 1.8 times faster than the `gif` crate's
-//! encoder on dam-break frames (and the files decode to the same frames).
+//! Pixels map to palette entries through a 32×32×32 lookup table of nearest entries (each cell
+//! searched when first met), and the changed rectangle is compressed by the LZW encoder in
+//! `lzw.rs`, 1.8 times faster than the `gif` crate's encoder on dam-break frames (and the files
+//! decode to the same frames).
 //!
 //! GIF delays are whole hundredths of a second, so each frame's delay is rounded from the exact
 //! frame times: at 30 fps the delays run 3, 3, 4, 3, 3, 4, … and the animation keeps real time.

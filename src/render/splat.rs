@@ -149,12 +149,8 @@ fn ceil_pos(x: f32) -> usize {
 /// inside skip the square root.
 #[inline]
 fn paint_disc(rows: &mut [u8], width: usize, row0: usize, nrows: usize, disc: &Disc) {
-    let r = disc.radius.max(0.5);
-    let alpha = (disc.radius / r).powi(2) * 256.0;
-    let full = alpha as i32;
-    let reach = r + 0.5;
-    let inner = (r - 0.5).max(0.0);
-    let inner2 = inner * inner;
+    let pen = Pen::new(disc.radius);
+    let reach = pen.reach;
     let y0 = floor_pos(disc.y - reach).max(row0);
     let y1 = ceil_pos(disc.y + reach).min(row0 + nrows);
     let src = disc.rgb.map(i32::from);
@@ -171,14 +167,8 @@ fn paint_disc(rows: &mut [u8], width: usize, row0: usize, nrows: usize, disc: &D
         // Pixel x as f32 counts exactly (x < 2^24), so dx is what `px as f32 + 0.5 - disc.x` is.
         let mut fx = x0 as f32;
         for p in rows[row + x0 * 3..row + x1 * 3].as_chunks_mut::<3>().0 {
-            let dx = fx + 0.5 - disc.x;
+            *p = blend(*p, src, pen.cover(fx + 0.5 - disc.x, dy2));
             fx += 1.0;
-            let d2 = dx * dx + dy2;
-            // Branch-free: both coverages are computed and one is selected; a zero coverage
-            // blends to the same pixel, so edge pixels need no test either.
-            let edge = ((reach - d2.sqrt()).clamp(0.0, 1.0) * alpha) as i32;
-            let cover = if d2 <= inner2 { full } else { edge };
-            *p = blend(*p, src, cover);
         }
     }
 }
@@ -193,8 +183,8 @@ const STAMP_HALF_MAX: usize = 8;
 /// In 2D (and orthographic 3D) every disc of a frame has the same radius, so instead of
 /// evaluating each pixel's distance and square root for every disc, a disc takes the stamp of
 /// its centre snapped to the middle of its 1/16-pixel cell (an error of at most 1/32 pixel,
-/// invisible) and only blends. The stamps are made once per radius, with the same coverage
-/// arithmetic as `paint_disc`.
+/// invisible) and only blends. The stamps are made once per radius, with `paint_disc`'s
+/// [`Pen::cover`].
 #[derive(Debug)]
 struct Stamps {
     radius_bits: u32,
@@ -346,7 +336,10 @@ impl Pen {
     }
 
     /// Coverage of the pixel `dx` from the centre horizontally (`dy2`: its squared vertical
-    /// distance), as `paint_disc` computes it.
+    /// distance), for `paint_disc` and the stamps alike. Branch-free: both coverages are
+    /// computed and one is selected; a zero coverage blends to the same pixel, so edge pixels
+    /// need no test either.
+    #[inline(always)]
     fn cover(&self, dx: f32, dy2: f32) -> i32 {
         let d2 = dx * dx + dy2;
         let edge = ((self.reach - d2.sqrt()).clamp(0.0, 1.0) * self.alpha) as i32;

@@ -5,6 +5,8 @@
 use std::marker::PhantomData;
 use std::ops::Range;
 
+use rayon::prelude::*;
+
 /// A mutable slice that parallel tasks may split into disjoint ranges.
 #[derive(Debug)]
 pub struct Disjoint<'a, T> {
@@ -68,4 +70,35 @@ impl<T> Disjoint<'_, T> {
 pub fn components<T>(arrays: &mut [Vec<T>; 3], dim: usize) -> [Disjoint<'_, T>; 3] {
     let [a, b, c] = arrays;
     [Disjoint::new(a), Disjoint::new(b), if dim == 3 { Disjoint::new(c) } else { Disjoint::empty() }]
+}
+
+/// Fills the first `dim` components of the vector field `out` over `0..n` in parallel chunks
+/// of `chunk`: `fill(range, slices)` writes each chunk's own subslices. Returns the largest
+/// squared norm written (f32::max ignores NaN: a non-finite value shows in the integrator).
+pub fn fill_chunks(
+    out: [Disjoint<'_, f32>; 3],
+    n: usize,
+    dim: usize,
+    chunk: usize,
+    fill: impl Fn(Range<usize>, &mut [&mut [f32]; 3]) + Sync,
+) -> f32 {
+    (0..n.div_ceil(chunk))
+        .into_par_iter()
+        .map(|c| {
+            let range = c * chunk..((c + 1) * chunk).min(n);
+            // SAFETY: every task takes its own chunk of indices, so the ranges are disjoint.
+            let mut slices: [&mut [f32]; 3] =
+                std::array::from_fn(|d| if d < dim { unsafe { out[d].range(range.clone()) } } else { &mut [] });
+            fill(range.clone(), &mut slices);
+            let mut max = 0.0f32;
+            for o in 0..range.len() {
+                let mut a2 = 0.0;
+                for s in &slices[..dim] {
+                    a2 += s[o] * s[o];
+                }
+                max = max.max(a2);
+            }
+            max
+        })
+        .reduce(|| 0.0, f32::max)
 }

@@ -34,7 +34,7 @@
 use rayon::prelude::*;
 
 use super::Vector;
-use super::disjoint::Disjoint;
+use super::disjoint::{Disjoint, fill_chunks};
 use super::grid::Grid;
 use super::muller2003::chunk_for;
 use super::wcsph::{State, WallParticles, WendlandC2};
@@ -414,28 +414,13 @@ impl<V: Vector> Isph<V> {
 
     /// Writes `value(i, d)` into `out` and returns the largest squared norm.
     fn write(&self, out: [Disjoint<'_, f32>; 3], n: usize, value: impl Fn(usize, usize) -> f32 + Sync) -> f32 {
-        let dim = V::DIM;
-        let chunk = chunk_for(n);
-        (0..n.div_ceil(chunk))
-            .into_par_iter()
-            .map(|c| {
-                let range = c * chunk..((c + 1) * chunk).min(n);
-                // SAFETY: every task takes its own chunk of indices, so the ranges are disjoint.
-                let out: [&mut [f32]; 3] =
-                    std::array::from_fn(|d| if d < dim { unsafe { out[d].range(range.clone()) } } else { &mut [] });
-                let mut max = 0.0f32;
-                for (o, i) in range.enumerate() {
-                    let mut a2 = 0.0;
-                    for d in 0..dim {
-                        let a = value(i, d);
-                        out[d][o] = a;
-                        a2 += a * a;
-                    }
-                    max = max.max(a2);
+        fill_chunks(out, n, V::DIM, chunk_for(n), |range, out| {
+            for (o, i) in range.enumerate() {
+                for (d, out) in out[..V::DIM].iter_mut().enumerate() {
+                    out[o] = value(i, d);
                 }
-                max
-            })
-            .reduce(|| 0.0, f32::max)
+            }
+        })
     }
 
     /// The pressure solve for a step of `dt` from the velocities of `s` and the accelerations

@@ -17,7 +17,7 @@
 use rayon::prelude::*;
 
 use super::Vector;
-use super::disjoint::Disjoint;
+use super::disjoint::{Disjoint, fill_chunks};
 use super::grid::{CandidateRanges, Grid};
 use super::kernels::Muller2003Kernels;
 
@@ -186,27 +186,9 @@ impl Muller2003 {
             visc: k.visc_laplacian_constant(),
             gravity,
         };
-        let chunk = chunk_for(n);
-        (0..n.div_ceil(chunk))
-            .into_par_iter()
-            .map(|c| {
-                let range = c * chunk..((c + 1) * chunk).min(n);
-                // SAFETY: every task takes its own chunk of indices, so the ranges are disjoint.
-                let mut out: [&mut [f32]; 3] =
-                    std::array::from_fn(|d| if d < V::DIM { unsafe { acc[d].range(range.clone()) } } else { &mut [] });
-                dispatch(ForceJob { ctx: &ctx, grid, first: range.start, out: &mut out });
-                let mut max = 0.0f32;
-                for o in 0..range.len() {
-                    let mut a2 = 0.0;
-                    for d in 0..V::DIM {
-                        a2 += out[d][o] * out[d][o];
-                    }
-                    // f32::max ignores NaN: a non-finite acceleration shows in the integrator.
-                    max = max.max(a2);
-                }
-                max
-            })
-            .reduce(|| 0.0, f32::max)
+        fill_chunks(acc, n, V::DIM, chunk_for(n), |range, out| {
+            dispatch(ForceJob { ctx: &ctx, grid, first: range.start, out });
+        })
     }
 }
 

@@ -21,7 +21,7 @@
 use rayon::prelude::*;
 
 use super::Vector;
-use super::disjoint::Disjoint;
+use super::disjoint::{Disjoint, fill_chunks};
 use super::grid::Grid;
 use super::lanes::{Kernel, Lanes, dispatch};
 use super::muller2003::{LANES, chunk_for};
@@ -577,27 +577,14 @@ impl<V: Vector> Wcsph<V> {
                 }
             });
         }
-        (0..n.div_ceil(chunk))
-            .into_par_iter()
-            .map(|c| {
-                let range = c * chunk..((c + 1) * chunk).min(n);
-                // SAFETY: every task takes its own chunk of indices, so the ranges are disjoint.
-                let mut out: [&mut [f32]; 3] =
-                    std::array::from_fn(|d| if d < V::DIM { unsafe { acc[d].range(range.clone()) } } else { &mut [] });
-                dispatch(ForceJob { ctx: &ctx, grid, first: range.start, out: &mut out });
-                let mut max = 0.0f32;
-                for o in 0..range.len() {
-                    let mut a2 = 0.0;
-                    for d in 0..V::DIM {
-                        let a = out[d][o] * grad + g[d];
-                        out[d][o] = a;
-                        a2 += a * a;
-                    }
-                    max = max.max(a2);
+        fill_chunks(acc, n, V::DIM, chunk, |range, out| {
+            dispatch(ForceJob { ctx: &ctx, grid, first: range.start, out });
+            for d in 0..V::DIM {
+                for a in out[d].iter_mut() {
+                    *a = *a * grad + g[d];
                 }
-                max
-            })
-            .reduce(|| 0.0, f32::max)
+            }
+        })
     }
 }
 

@@ -169,8 +169,8 @@ fn taylor_green_meets_the_five_percent_target_at_l_over_dx_100() {
 }
 
 /// ISPH (incompressible, adaptive steps at CFL 0.4) meets the dam-break targets at
-/// a/dx = 20 (800 particles): measured 0.045 (shifted front; the fitted shift is at its bound
-/// 0.2, unshifted 0.257) and 0.045 (height) in 855 steps, against WCSPH's 3931 adaptive steps.
+/// a/dx = 20 (800 particles): measured 0.047 (shifted front, ΔT = 0.194; unshifted 0.240) and
+/// 0.036 (height) in about 700 steps, against WCSPH's 3931 adaptive steps.
 /// The bounds are the targets.
 #[test]
 fn dam_break_isph_follows_martin_and_moyce_at_a_over_dx_20() {
@@ -181,19 +181,42 @@ fn dam_break_isph_follows_martin_and_moyce_at_a_over_dx_20() {
     assert!(run.steps < 3931 / 2, "{} steps", run.steps);
 }
 
-/// ISPH's column at CFL 0.08 (its force step 0.02 √(h/g)) at H/dx = 40: the density within the
-/// incompressible target 0.1 % below the surface band (measured 0.089 %) and at rest, but the
-/// pressure 5.4 % off (the target is 2 %): the free surface is held at p = 0 on its particles,
-/// about half a spacing below the true surface. This bounds it at 6 % so that it cannot get
-/// worse unnoticed. Ignored: about 10 s in release; CI runs it.
+/// ISPH's 2D column at its default CFL 0.4, H/dx = 20 (400 particles): the pressure within the
+/// issue's 2 % (measured 0.55 %: the free surface extrapolates p to 0 half a spacing above its
+/// particles; holding them at p = 0 left it 5.0 % off) and at rest. The density target needs
+/// CFL 0.08, below.
+#[test]
+fn hydrostatic_2d_isph_pressure_at_h_over_dx_20() {
+    let run = case("validation/hydrostatic_2d", Kind::Hydrostatic, Solver::Isph, 20.0);
+    let Outcome::Hydrostatic(s) = run.outcome else { panic!("{:?}", run.outcome) };
+    assert!(s.pressure_l2 <= 0.02, "{s:?}");
+    assert!(s.max_speed <= s.still_speed, "{s:?}");
+}
+
+/// ISPH's columns at CFL 0.08 (force step 0.02 √(h/g)) meet the incompressible targets:
+/// pressure L2 ≤ 2 %, |ρ/ρ0 − 1| ≤ 0.1 % below the surface band, at rest. Measured in 2D at
+/// H/dx = 40: 0.12 %, 0.008 %, 7 % of the speed limit. Ignored: about 6 s in release; CI runs it.
 #[test]
 #[ignore]
-fn hydrostatic_2d_isph_keeps_the_density_within_a_tenth_of_a_percent() {
+fn hydrostatic_2d_isph_meets_the_incompressible_targets_at_h_over_dx_40() {
     let run = adaptive_isph("validation/hydrostatic_2d", 40.0, 0.08);
     let Outcome::Hydrostatic(s) = run.outcome else { panic!("{:?}", run.outcome) };
+    assert!(s.pressure_l2 <= 0.02, "{s:?}");
     assert!(s.max_density_deviation <= 0.001, "{s:?}");
     assert!(s.max_speed <= s.still_speed, "{s:?}");
-    assert!(s.pressure_l2 <= 0.06, "{s:?}");
+}
+
+/// The same in 3D at H/dx = 20 (2000 particles): measured 1.21 %, 0.023 %, 28 % of the speed
+/// limit at 1.5 s (the surface layer is still settling at 1 s). Ignored: about 20 s in
+/// release; CI runs it.
+#[test]
+#[ignore]
+fn hydrostatic_3d_isph_meets_the_incompressible_targets_at_h_over_dx_20() {
+    let run = adaptive_isph("validation/hydrostatic_3d", 20.0, 0.08);
+    let Outcome::Hydrostatic(s) = run.outcome else { panic!("{:?}", run.outcome) };
+    assert!(s.pressure_l2 <= 0.02, "{s:?}");
+    assert!(s.max_density_deviation <= 0.001, "{s:?}");
+    assert!(s.max_speed <= s.still_speed, "{s:?}");
 }
 
 /// ISPH at `resolution` with adaptive steps at `cfl`.

@@ -18,14 +18,18 @@
 //!    by their hydrostatic pressure, step 4;
 //! 4. the Poisson equation Σ_j c_ij (p_j − p_i) + Σ_b c_ib δ_ib = (ρ0 − ρ*_i)/Δt² with the
 //!    compact Laplacian c_ij = −2 V̄_ij F r²/(r² + ε) (Morris et al. 1997), V̄_ij the mean rest
-//!    volume; p = 0 on the free surface (ρ_i < [`SURFACE_DENSITY`] ρ0); walls mirror the pressure
-//!    with its hydrostatic change, p_b = p_i + δ_ib, δ_ib = max(−ρ0 g·x_ib, −p_i) (no tension
-//!    above the surface; p_i of the last step). Solved by Jacobi-preconditioned conjugate
-//!    gradients to [`TOLERANCE`], from the last step's pressure;
+//!    volume; walls mirror the pressure with its hydrostatic change, p_b = p_i + δ_ib,
+//!    δ_ib = max(−ρ0 g·x_ib, −p_i) (no tension above the surface; p_i of the last step). On the
+//!    free surface (ρ_i < [`SURFACE_DENSITY`] ρ0) the equation is instead
+//!    Σ_j c_ij (p_i − p_j) + (|m_i|/d_i) p_i = 0: p extrapolates linearly to 0 at the surface,
+//!    d_i beyond the particle ([`SurfaceDepth`]). p = 0 on the surface particles themselves
+//!    would leave the whole fluid's pressure ρ0 g (dx/2 + more) low: 5 % at H/dx = 40. Solved
+//!    by Jacobi-preconditioned conjugate gradients to [`TOLERANCE`], from the last step's
+//!    pressure;
 //! 5. p clamped at 0 (pressure only pushes), and the pressure acceleration in the difference
 //!    form with a gradient correction (exact for linear fields, also at the free surface):
-//!    −L_i (Σ_j (m_j/ρ_j)(p_j − p_i) ∇W_ij/ρ_i + Σ_b V_b δ_ib ∇W_ib/ρ0),
-//!    L_i = (−Σ V_j F x_ij ⊗ x_ij)⁻¹ over fluid and wall neighbours.
+//!    −L_i (Σ_j V_j (p_j − p_i) ∇W_ij/ρ0 + Σ_b V_b δ_ib ∇W_ib/ρ0),
+//!    L_i = (−Σ V_j F x_ij ⊗ x_ij)⁻¹ over fluid and wall neighbours, V the rest volumes.
 //!
 //! The step's velocity is v* + Δt a_p, and positions move with it. Every neighbour pair of the
 //! step is found once. All sums are gathers in a fixed order and the solver's dot products add
@@ -43,8 +47,10 @@ use super::wcsph::{State, WallParticles, WendlandC2};
 /// the RMS pressure. The smoothest error mode is about (H/dx)² times larger than what it
 /// leaves in the residual, so a loose tolerance leaves the column's pressure level wrong.
 pub const TOLERANCE: f64 = 1e-7;
-/// A particle whose density is below this share of ρ0 is on the free surface: p = 0.
-pub const SURFACE_DENSITY: f32 = 0.99;
+/// A particle whose density is below this share of ρ0 is on the free surface. Just under 1: a
+/// particle whose kernel the surface cuts a little but that solved for ρ0 would want tension,
+/// clamped to 0, and a 3D column's surface layer then churns (at 0.99 it is not still at 2 s).
+pub const SURFACE_DENSITY: f32 = 0.998;
 /// Conjugate-gradient iterations at most.
 pub const MAX_ITERATIONS: usize = 1000;
 /// Particles per block of a dot product: fixed, so the sum's order is too.
@@ -110,6 +116,62 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
     parts.iter().sum()
 }
 
+/// ε = 0.01 ħ² (ħ = h/2) keeps the Laplacian finite for close pairs.
+fn laplacian_epsilon(h: f32) -> f32 {
+    0.0025 * h * h
+}
+
+/// How far a surface particle lies below the free surface, from its Laplacian's first moment
+/// |m|, read off a rest lattice: the k-th row from the top lacks the rows above it, and the
+/// surface is (k + ½) dx above it. Its equation then holds the diagonal term |m|/d, which
+/// makes the cut Laplacian exact for the linear pressure vanishing at depth d: the pressure
+/// extrapolates to 0 at the surface, not at the outermost particles.
+#[derive(Debug)]
+struct SurfaceDepth {
+    /// (|m|, depth) by row, |m| falling to 0.
+    nodes: Vec<(f32, f32)>,
+}
+
+impl SurfaceDepth {
+    fn new(kernel: &WendlandC2, dim: usize, spacing: f32, eps: f32) -> Self {
+        let reach = (kernel.h / spacing).ceil() as i32;
+        let zs = if dim == 3 { -reach..=reach } else { 0..=0 };
+        let volume = spacing.powi(dim as i32);
+        let mut moment = vec![0.0f64; reach as usize + 1];
+        for z in zs {
+            for y in 1..=reach {
+                for x in -reach..=reach {
+                    let r2 = spacing * spacing * (x * x + y * y + z * z) as f32;
+                    let c = -2.0 * volume * kernel.grad_factor(r2.sqrt()) * r2 / (r2 + eps);
+                    // Rows k < y lack this point; the present ones' moment is minus the missing.
+                    for m in &mut moment[..y as usize] {
+                        *m += f64::from(c * y as f32 * spacing);
+                    }
+                }
+            }
+        }
+        let mut nodes = Vec::new();
+        for (row, &m) in moment.iter().enumerate() {
+            nodes.push((m as f32, (row as f32 + 0.5) * spacing));
+            if m <= 0.0 {
+                break;
+            }
+        }
+        Self { nodes }
+    }
+
+    /// The depth for a moment `m`: beyond the top row's, ∝ 1/|m|.
+    fn of(&self, m: f32) -> f32 {
+        let (m0, d0) = self.nodes[0];
+        if m >= m0 {
+            return if m0 > 0.0 { d0 * m0 / m } else { d0 };
+        }
+        let k = self.nodes.iter().position(|n| n.0 <= m).unwrap_or(self.nodes.len() - 1);
+        let ((ma, da), (mb, db)) = (self.nodes[k - 1], self.nodes[k]);
+        da + (db - da) * (ma - m) / (ma - mb).max(f32::MIN_POSITIVE)
+    }
+}
+
 /// One neighbour j of a particle: its slot, ∇W_ij, and F r²/(r² + ε) (F = ∇W_ij/x_ij), the
 /// Laplacian's and the viscous term's factor.
 type Pair = (u32, V3, f32);
@@ -118,6 +180,7 @@ type Pair = (u32, V3, f32);
 #[derive(Debug)]
 pub struct Isph<V: Vector> {
     pub kernel: WendlandC2,
+    depth: SurfaceDepth,
     fluids: Vec<IsphFluid>,
     walls: Option<WallParticles<V>>,
     /// Neighbours of slot i: `pairs[start[i]..start[i + 1]]`.
@@ -128,6 +191,8 @@ pub struct Isph<V: Vector> {
     wall_grad: Vec<V3>,
     wall_hydro: Vec<V3>,
     wall_flux: Vec<f32>,
+    /// |m_i|/d_i on the free surface (see [`SurfaceDepth`]), 0 inside.
+    surface: Vec<f32>,
     rho: Vec<f32>,
     /// The gradient correction L_i of each particle.
     correction: Vec<[V3; 3]>,
@@ -157,8 +222,10 @@ pub struct Isph<V: Vector> {
 impl<V: Vector> Isph<V> {
     /// `spacing`: the rest spacing of the particles, on which the kernel is normalised.
     pub fn new(h: f32, spacing: f32, fluids: Vec<IsphFluid>, walls: Option<WallParticles<V>>) -> Self {
+        let kernel = WendlandC2::lattice_normalised(V::DIM, h, spacing);
         Self {
-            kernel: WendlandC2::lattice_normalised(V::DIM, h, spacing),
+            depth: SurfaceDepth::new(&kernel, V::DIM, spacing, laplacian_epsilon(h)),
+            kernel,
             fluids,
             walls,
             start: Vec::new(),
@@ -166,6 +233,7 @@ impl<V: Vector> Isph<V> {
             wall_grad: Vec::new(),
             wall_hydro: Vec::new(),
             wall_flux: Vec::new(),
+            surface: Vec::new(),
             rho: Vec::new(),
             correction: Vec::new(),
             volume: Vec::new(),
@@ -234,8 +302,8 @@ impl<V: Vector> Isph<V> {
         let chunk = chunk_for(n);
         let walls = self.walls.as_ref();
         let fluids = &self.fluids;
-        // ε = 0.01 ħ² (ħ = h/2) keeps the Laplacian finite for close pairs.
-        let eps = 0.0025 * k.h2;
+        let eps = laplacian_epsilon(k.h);
+        let depth = &self.depth;
         self.pressure.clear();
         self.pressure.extend(id.iter().map(|&i| self.previous.get(i as usize).copied().unwrap_or(0.0)));
         let pressure = &self.pressure;
@@ -246,6 +314,7 @@ impl<V: Vector> Isph<V> {
             wall_grad: Vec<V3>,
             wall_hydro: Vec<V3>,
             wall_flux: Vec<f32>,
+            surface: Vec<f32>,
             rho: Vec<f32>,
             correction: Vec<[V3; 3]>,
         }
@@ -260,6 +329,10 @@ impl<V: Vector> Isph<V> {
                     // M = −Σ V F x_ij ⊗ x_ij over fluid and wall neighbours: L_i = M⁻¹ makes the
                     // pressure gradient exact for linear fields, also at the free surface.
                     let mut m = [[0.0f32; 3]; 3];
+                    // Σ c_ij x_ij over fluid and wall neighbours: the Laplacian's first moment,
+                    // 0 for a whole stencil, pointing out of the fluid where the surface cuts it.
+                    let mut moment = [0.0f32; 3];
+                    let vi = s.mass[i] / fluids[s.fluid[i] as usize].rest_density;
                     grid.for_each_candidate_range(i, |r| {
                         for j in r {
                             let mut x = [0.0f32; 3];
@@ -278,7 +351,11 @@ impl<V: Vector> Isph<V> {
                                         m[a][b] -= vj * f * x[a] * x[b];
                                     }
                                 }
-                                p.pairs.push((j as u32, x.map(|c| c * f), f * r2 / (r2 + eps)));
+                                let lap = f * r2 / (r2 + eps);
+                                for d in 0..dim {
+                                    moment[d] -= (vi + vj) * lap * x[d];
+                                }
+                                p.pairs.push((j as u32, x.map(|c| c * f), lap));
                             }
                         }
                     });
@@ -313,12 +390,23 @@ impl<V: Vector> Isph<V> {
                                         }
                                     }
                                     // c_ib = −2 V_b F r²/(r² + ε).
-                                    flux += -2.0 * vb * f * r2 / (r2 + eps) * dp;
+                                    let c = -2.0 * vb * f * r2 / (r2 + eps);
+                                    flux += c * dp;
+                                    for d in 0..dim {
+                                        moment[d] += c * x[d];
+                                    }
                                 }
                             }
                         }
                         sum += rho0 * vb * ww;
                     }
+                    let lift = if sum < SURFACE_DENSITY * rho0 {
+                        let norm = dot3(moment, moment, dim).sqrt();
+                        norm / depth.of(norm)
+                    } else {
+                        0.0
+                    };
+                    p.surface.push(lift);
                     p.counts.push((p.pairs.len() - before) as u32);
                     p.wall_grad.push(wg);
                     p.wall_hydro.push(hydro);
@@ -336,6 +424,7 @@ impl<V: Vector> Isph<V> {
         }
         self.pairs.clear();
         self.wall_flux.clear();
+        self.surface.clear();
         self.rho.clear();
         self.correction.clear();
         for p in parts {
@@ -347,6 +436,7 @@ impl<V: Vector> Isph<V> {
             self.wall_grad.extend(p.wall_grad);
             self.wall_hydro.extend(p.wall_hydro);
             self.wall_flux.extend(p.wall_flux);
+            self.surface.extend(p.surface);
             self.rho.extend(p.rho);
             self.correction.extend(p.correction);
         }
@@ -443,11 +533,11 @@ impl<V: Vector> Isph<V> {
             v.resize(n, 0.0);
         }
         self.interior.clear();
-        self.interior
-            .extend((0..n).map(|i| self.rho[i] >= SURFACE_DENSITY * self.fluids[s.fluid[i] as usize].rest_density));
-        // c_ij of every pair, 0 where j is on the free surface (its p is 0), and the diagonal.
+        self.interior.extend((0..n).map(|i| self.start[i + 1] > self.start[i] || self.surface[i] > 0.0));
+        // c_ij of every pair (0 where j has no pressure) and the diagonal, with the surface term.
         {
-            let (start, pairs, fluids, interior) = (&self.start, &self.pairs, &self.fluids, &self.interior);
+            let (start, pairs, fluids, interior, surface) =
+                (&self.start, &self.pairs, &self.fluids, &self.interior, &self.surface);
             let vol = |j: usize| s.mass[j] / fluids[s.fluid[j] as usize].rest_density;
             self.coef.clear();
             self.coef.resize(pairs.len(), 0.0);
@@ -462,7 +552,7 @@ impl<V: Vector> Isph<V> {
                     sum += cij;
                     *c = if interior[j] { cij } else { 0.0 };
                 }
-                *diag = if interior[i] { sum } else { 0.0 };
+                *diag = if interior[i] { sum + f64::from(surface[i]) } else { 0.0 };
             });
         }
         // v* = v + Δt a_np.
@@ -523,6 +613,10 @@ impl<V: Vector> Isph<V> {
             }
             let fi = &fluids[s.fluid[i] as usize];
             let rho0 = fi.rest_density;
+            if rho[i] < SURFACE_DENSITY * rho0 {
+                // On the free surface p only extrapolates the pressure below it to 0.
+                return;
+            }
             let vi = vel[i];
             let mut div = 0.0;
             for &(j, grad, _) in &pairs[start[i] as usize..start[i + 1] as usize] {
@@ -590,8 +684,9 @@ impl<V: Vector> Isph<V> {
     fn pressure_acceleration(&mut self, s: &State<'_>, pressure: &[f64]) {
         let dim = V::DIM;
         let n = pressure.len();
-        let (start, pairs, rho, wall_hydro, correction) =
-            (&self.start, &self.pairs, &self.rho, &self.wall_hydro, &self.correction);
+        let (start, pairs, fluids, wall_hydro, correction) =
+            (&self.start, &self.pairs, &self.fluids, &self.wall_hydro, &self.correction);
+        let rest = |j: usize| fluids[s.fluid[j] as usize].rest_density;
         self.a_p.clear();
         self.a_p.resize(n, [0.0; 3]);
         self.a_p.par_iter_mut().enumerate().with_min_len(chunk_for(n)).for_each(|(i, out)| {
@@ -599,7 +694,9 @@ impl<V: Vector> Isph<V> {
             let mut a = wall_hydro[i];
             for &(j, grad, _) in &pairs[start[i] as usize..start[i + 1] as usize] {
                 let j = j as usize;
-                let c = s.mass[j] / rho[j] * (pressure[j] as f32 - pi) / rho[i];
+                // Rest volumes and density, as in L_i: the surface's cut summation density
+                // would overstate its particles' push by ρ0/ρ_i.
+                let c = s.mass[j] / rest(j) * (pressure[j] as f32 - pi) / rest(i);
                 for d in 0..dim {
                     a[d] -= c * grad[d];
                 }

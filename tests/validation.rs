@@ -41,7 +41,7 @@ fn hydrostatic_2d_wcsph_meets_its_targets_at_h_over_dx_20() {
 }
 
 /// 3D at H/dx = 10 (250 particles) is too coarse for the 2 % target: the full benchmark
-/// measures 3.36 %, so this allows 4 %; the density and stillness targets hold as they are.
+/// measures 3.49 %, so this allows 4 %; the density and stillness targets hold as they are.
 #[test]
 fn hydrostatic_3d_wcsph_at_h_over_dx_10() {
     let s = hydrostatic("validation/hydrostatic_3d", 10.0);
@@ -50,8 +50,8 @@ fn hydrostatic_3d_wcsph_at_h_over_dx_10() {
     assert!(s.max_speed <= s.still_speed, "{s:?}");
 }
 
-/// 3D at H/dx = 20 (2000 particles) meets the targets (the full benchmark: 0.80 %,
-/// 0.244 %, 6 % of the speed limit). Ignored: about 20 s in release; CI runs it.
+/// 3D at H/dx = 20 (2000 particles) meets the targets (the full benchmark: 0.81 %,
+/// 0.244 %, 7 % of the speed limit). Ignored: about 30 s in release; CI runs it.
 #[test]
 #[ignore]
 fn hydrostatic_3d_wcsph_meets_its_targets_at_h_over_dx_20() {
@@ -170,7 +170,7 @@ fn taylor_green_meets_the_five_percent_target_at_l_over_dx_100() {
 
 /// ISPH (incompressible, adaptive steps at CFL 0.4) meets the dam-break targets at
 /// a/dx = 20 (800 particles): measured 0.047 (shifted front, ΔT = 0.194; unshifted 0.240) and
-/// 0.036 (height) in about 700 steps, against WCSPH's 3931 adaptive steps.
+/// 0.036 (height) in 667 steps, against WCSPH's 3931 adaptive steps.
 /// The bounds are the targets.
 #[test]
 fn dam_break_isph_follows_martin_and_moyce_at_a_over_dx_20() {

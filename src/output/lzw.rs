@@ -24,6 +24,10 @@ pub struct LzwEncoder {
     /// every shorter run of the byte is in the table too.
     runs: Vec<u16>,
     run_len: [u16; 256],
+    /// `child[prefix]`: the last child string looked up or added under `prefix`, as
+    /// `(byte + 1) << 12 | code` (0: none). Image rows repeat their colour sequences, so this
+    /// often answers without the hash probe, whose latency bounds the encoder.
+    child: Vec<u32>,
 }
 
 impl Default for LzwEncoder {
@@ -32,7 +36,7 @@ impl Default for LzwEncoder {
         for b in 0..256 {
             runs[b * RUN_CAP] = b as u16;
         }
-        Self { slots: vec![EMPTY; 1 << SLOT_BITS], runs, run_len: [1; 256] }
+        Self { slots: vec![EMPTY; 1 << SLOT_BITS], runs, run_len: [1; 256], child: vec![0; MAX_CODE as usize + 1] }
     }
 }
 
@@ -66,6 +70,7 @@ impl LzwEncoder {
     fn reset(&mut self) {
         self.slots.fill(EMPTY);
         self.run_len = [1; 256];
+        self.child.fill(0);
     }
 
     /// Appends the minimum code size (8) and the LZW code stream of `data` to `out`: the
@@ -100,6 +105,13 @@ impl LzwEncoder {
             i += k;
             while i < data.len() {
                 let byte = data[i];
+                let cached = self.child[prefix as usize];
+                if cached >> 12 == u32::from(byte) + 1 {
+                    prefix = cached & 0xfff;
+                    run = 0;
+                    i += 1;
+                    continue;
+                }
                 let key = prefix << 8 | u32::from(byte);
                 let mut slot = (key.wrapping_mul(0x9E37_79B1) >> (32 - SLOT_BITS)) as usize;
                 let known = loop {
@@ -115,6 +127,7 @@ impl LzwEncoder {
                 if let Some(code) = known {
                     // The string extends a known one, and is no longer an indexed run: the
                     // jump took the longest run the index has (or the run ended there).
+                    self.child[prefix as usize] = (u32::from(byte) + 1) << 12 | code;
                     prefix = code;
                     run = 0;
                     i += 1;
@@ -129,6 +142,7 @@ impl LzwEncoder {
                     width = MIN_CODE_SIZE + 1;
                 } else {
                     self.slots[slot] = key << 12 | next;
+                    self.child[prefix as usize] = (u32::from(byte) + 1) << 12 | next;
                     // A run one longer than any the table had.
                     if run > 0 && byte == first && run < RUN_CAP {
                         self.runs[b * RUN_CAP + run] = next as u16;

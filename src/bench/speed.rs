@@ -27,8 +27,9 @@ const CASES: &[Case] = &[
     Case { scene: "falling_block_3d", extra: &["--no-frames"], threads: &[2], quick_duration: "0.3" },
 ];
 
-/// The command: PNG frames and a GIF.
-const WITH_FRAMES: &[&str] = &["--gif", "{tmp}/out.gif", "--out", "{tmp}/frames", "--force"];
+/// The command: PNG frames and a GIF, into a folder that [`run_case`] empties first, as
+/// on a first run (with `--force` over the last run's frames, deleting them cost about 8 ms).
+const WITH_FRAMES: &[&str] = &["--gif", "{tmp}/out.gif", "--out", "{tmp}/frames"];
 
 /// Options of `liquidlight bench --speed`.
 #[derive(Debug, Clone)]
@@ -161,6 +162,14 @@ pub fn speed(opts: &SpeedOptions) -> Result<String> {
 fn run_case(exe: &Path, tmp: &Path, case: &Case, threads: u16, quick: bool) -> Result<Run> {
     let json_path = tmp.join("summary.json");
     let _ = std::fs::remove_file(&json_path);
+    for old in ["frames", "out.gif"].map(|name| tmp.join(name)) {
+        let gone = if old.is_dir() { std::fs::remove_dir_all(&old) } else { std::fs::remove_file(&old) };
+        if let Err(e) = gone
+            && e.kind() != std::io::ErrorKind::NotFound
+        {
+            return Err(e).with_context(|| format!("cannot remove {}", old.display()));
+        }
+    }
     let mut cmd = Command::new(exe);
     cmd.args(["render", case.scene, "--quiet", "--threads", &threads.to_string()]);
     cmd.arg("--summary-json").arg(&json_path);

@@ -199,11 +199,7 @@ fn hydrostatic_2d_isph_pressure_at_h_over_dx_20() {
 #[test]
 #[ignore]
 fn hydrostatic_2d_isph_meets_the_incompressible_targets_at_h_over_dx_40() {
-    let run = adaptive_isph("validation/hydrostatic_2d", 40.0, 0.08);
-    let Outcome::Hydrostatic(s) = run.outcome else { panic!("{:?}", run.outcome) };
-    assert!(s.pressure_l2 <= 0.02, "{s:?}");
-    assert!(s.max_density_deviation <= 0.001, "{s:?}");
-    assert!(s.max_speed <= s.still_speed, "{s:?}");
+    assert_isph_column_meets_the_targets("validation/hydrostatic_2d", 40.0);
 }
 
 /// The same in 3D at H/dx = 20 (2000 particles): measured 1.21 %, 0.023 %, 28 % of the speed
@@ -212,7 +208,13 @@ fn hydrostatic_2d_isph_meets_the_incompressible_targets_at_h_over_dx_40() {
 #[test]
 #[ignore]
 fn hydrostatic_3d_isph_meets_the_incompressible_targets_at_h_over_dx_20() {
-    let run = adaptive_isph("validation/hydrostatic_3d", 20.0, 0.08);
+    assert_isph_column_meets_the_targets("validation/hydrostatic_3d", 20.0);
+}
+
+/// The incompressible targets for an ISPH column at CFL 0.08: pressure L2 ≤ 2 %,
+/// |ρ/ρ0 − 1| ≤ 0.1 % below the surface band, and at rest.
+fn assert_isph_column_meets_the_targets(name: &str, resolution: f64) {
+    let run = adaptive_isph(name, resolution, 0.08);
     let Outcome::Hydrostatic(s) = run.outcome else { panic!("{:?}", run.outcome) };
     assert!(s.pressure_l2 <= 0.02, "{s:?}");
     assert!(s.max_density_deviation <= 0.001, "{s:?}");

@@ -51,6 +51,12 @@ pub const TOLERANCE: f64 = 1e-7;
 /// particle whose kernel the surface cuts a little but that solved for ρ0 would want tension,
 /// clamped to 0, and a 3D column's surface layer then churns (at 0.99 it is not still at 2 s).
 pub const SURFACE_DENSITY: f32 = 0.998;
+/// Whether a particle of density `rho` and rest density `rho0` is on the free surface.
+#[inline(always)]
+fn on_surface(rho: f32, rho0: f32) -> bool {
+    rho < SURFACE_DENSITY * rho0
+}
+
 /// Conjugate-gradient iterations at most.
 pub const MAX_ITERATIONS: usize = 1000;
 /// Particles per block of a dot product: fixed, so the sum's order is too.
@@ -400,7 +406,7 @@ impl<V: Vector> Isph<V> {
                         }
                         sum += rho0 * vb * ww;
                     }
-                    let lift = if sum < SURFACE_DENSITY * rho0 {
+                    let lift = if on_surface(sum, rho0) {
                         let norm = dot3(moment, moment, dim).sqrt();
                         norm / depth.of(norm)
                     } else {
@@ -613,7 +619,7 @@ impl<V: Vector> Isph<V> {
             }
             let fi = &fluids[s.fluid[i] as usize];
             let rho0 = fi.rest_density;
-            if rho[i] < SURFACE_DENSITY * rho0 {
+            if on_surface(rho[i], rho0) {
                 // On the free surface p only extrapolates the pressure below it to 0.
                 return;
             }

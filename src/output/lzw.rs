@@ -105,8 +105,10 @@ impl LzwEncoder {
             i += k;
             while i < data.len() {
                 let byte = data[i];
+                // The cache's tag for this byte: 0 means an empty entry.
+                let tag = u32::from(byte) + 1;
                 let cached = self.child[prefix as usize];
-                if cached >> 12 == u32::from(byte) + 1 {
+                if cached >> 12 == tag {
                     prefix = cached & 0xfff;
                     run = 0;
                     i += 1;
@@ -127,7 +129,7 @@ impl LzwEncoder {
                 if let Some(code) = known {
                     // The string extends a known one, and is no longer an indexed run: the
                     // jump took the longest run the index has (or the run ended there).
-                    self.child[prefix as usize] = (u32::from(byte) + 1) << 12 | code;
+                    self.child[prefix as usize] = tag << 12 | code;
                     prefix = code;
                     run = 0;
                     i += 1;
@@ -142,7 +144,7 @@ impl LzwEncoder {
                     width = MIN_CODE_SIZE + 1;
                 } else {
                     self.slots[slot] = key << 12 | next;
-                    self.child[prefix as usize] = (u32::from(byte) + 1) << 12 | next;
+                    self.child[prefix as usize] = tag << 12 | next;
                     // A run one longer than any the table had.
                     if run > 0 && byte == first && run < RUN_CAP {
                         self.runs[b * RUN_CAP + run] = next as u16;

@@ -29,6 +29,8 @@ pub struct CandidateRanges {
 }
 
 impl CandidateRanges {
+    pub const EMPTY: Self = Self { ranges: [(0, 0); MAX_RANGES], len: 0 };
+
     #[inline(always)]
     pub fn as_slice(&self) -> &[(u32, u32)] {
         &self.ranges[..self.len]
@@ -193,9 +195,19 @@ impl<V: Vector> Grid<V> {
     /// in `slot`, one per row of neighbouring cells; they include the particle itself.
     #[inline(always)]
     pub fn candidate_ranges(&self, slot: usize) -> CandidateRanges {
+        let mut out = CandidateRanges::EMPTY;
+        self.candidate_ranges_into(slot, &mut out);
+        out
+    }
+
+    /// [`Self::candidate_ranges`] written over `out`, for loops that change cells every few
+    /// particles: building the ranges in place, with the count in a register, and not copying
+    /// the 200-byte list out, made the 2D force and density passes measurably faster.
+    #[inline(always)]
+    pub fn candidate_ranges_into(&self, slot: usize, out: &mut CandidateRanges) {
         let key = self.sorted_keys[slot] as usize;
         let [nx, ny, _] = self.dims;
-        self.ranges_of_cell([key % nx, (key / nx) % ny, key / (nx * ny)])
+        self.ranges_of_cell_into([key % nx, (key / nx) % ny, key / (nx * ny)], out);
     }
 
     /// The cell the point `p` falls in, clamped to the grid, or `None` if `p` is farther than
@@ -228,36 +240,41 @@ impl<V: Vector> Grid<V> {
     #[inline(always)]
     pub fn ranges_in(&self, c: Option<[usize; 3]>) -> CandidateRanges {
         match c {
-            Some(c) => self.ranges_of_cell(c),
-            None => CandidateRanges { ranges: [(0, 0); MAX_RANGES], len: 0 },
+            Some(c) => {
+                let mut out = CandidateRanges::EMPTY;
+                self.ranges_of_cell_into(c, &mut out);
+                out
+            }
+            None => CandidateRanges::EMPTY,
         }
     }
 
     #[inline(always)]
-    fn ranges_of_cell(&self, [cx, cy, cz]: [usize; 3]) -> CandidateRanges {
+    fn ranges_of_cell_into(&self, [cx, cy, cz]: [usize; 3], out: &mut CandidateRanges) {
         let [nx, ny, nz] = self.dims;
         if self.periodic.is_some() {
-            return self.periodic_ranges_of_cell([cx, cy, cz]);
+            *out = self.periodic_ranges_of_cell([cx, cy, cz]);
+            return;
         }
         let r = self.reach;
         let x0 = cx.saturating_sub(r);
         let x1 = (cx + r).min(nx - 1);
         let (y0, y1) = (cy.saturating_sub(r), (cy + r).min(ny - 1));
         let (z0, z1) = if V::DIM == 3 { (cz.saturating_sub(r), (cz + r).min(nz - 1)) } else { (0, 0) };
-        let mut out = CandidateRanges { ranges: [(0, 0); MAX_RANGES], len: 0 };
+        let mut len = 0;
         for z in z0..=z1 {
             for y in y0..=y1 {
                 let row = (z * ny + y) * nx;
                 let start = self.cell_start[row + x0];
                 let end = self.cell_start[row + x1 + 1];
-                if start < end && out.len < MAX_RANGES {
-                    out.ranges[out.len] = (start, end);
-                    out.len += 1;
+                if start < end && len < MAX_RANGES {
+                    out.ranges[len] = (start, end);
+                    len += 1;
                 }
             }
         }
+        out.len = len;
         debug_assert!((z1 - z0 + 1) * (y1 - y0 + 1) <= MAX_RANGES, "reach too large for MAX_RANGES");
-        out
     }
 
     /// The wrapped neighbourhood of a cell of a periodic grid (at least 3 cells per axis, so
@@ -265,7 +282,7 @@ impl<V: Vector> Grid<V> {
     fn periodic_ranges_of_cell(&self, [cx, cy, cz]: [usize; 3]) -> CandidateRanges {
         let [nx, ny, nz] = self.dims;
         let wrap = |c: usize, d: i64, n: usize| ((c as i64 + d).rem_euclid(n as i64)) as usize;
-        let mut out = CandidateRanges { ranges: [(0, 0); MAX_RANGES], len: 0 };
+        let mut out = CandidateRanges::EMPTY;
         let zs: &[i64] = if V::DIM == 3 { &[-1, 0, 1] } else { &[0] };
         let mut push = |start: u32, end: u32| {
             if start < end && out.len < MAX_RANGES {

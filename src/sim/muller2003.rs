@@ -274,7 +274,7 @@ fn density_chunk<V: Vector, L: Lanes>(s: L, ctx: &DensityCtx<'_>, grid: &Grid<V>
         // Particles of one cell share their candidates.
         if grid.cell_of(i) != cell {
             cell = grid.cell_of(i);
-            ranges = grid.candidate_ranges(i);
+            grid.candidate_ranges_into(i, &mut ranges);
         }
         if DENSITY_GROUP >= 4 && o + 3 < out.len() && grid.cell_of(i + 3) == cell {
             out[o..o + 4].copy_from_slice(&density_group::<V, L, 4>(s, ctx, &ranges, i));
@@ -359,7 +359,7 @@ fn force_chunk<V: Vector, L: Lanes>(
         let i = first + o;
         if grid.cell_of(i) != cell {
             cell = grid.cell_of(i);
-            ranges = grid.candidate_ranges(i);
+            grid.candidate_ranges_into(i, &mut ranges);
         }
         if force_group_of::<V>() >= 4 && o + 3 < len && grid.cell_of(i + 3) == cell {
             let a = force_group::<V, L, 4>(s, ctx, &ranges, i);

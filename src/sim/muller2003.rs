@@ -128,19 +128,34 @@ impl Muller2003 {
             .enumerate()
             .map(|(c, (rho, p, vol, pvol, mvol))| {
                 dispatch(DensityJob { ctx: &ctx, grid, first: c * chunk, out: rho });
-                let (mut max, mut bad) = (0.0f32, None);
-                for o in 0..rho.len() {
-                    let i = c * chunk + o;
-                    let f = &ctx.fluids[fluid[i] as usize];
-                    p[o] = f.stiffness * (rho[o] - f.rest_density);
-                    vol[o] = ctx.mass[i] / rho[o];
-                    pvol[o] = p[o] * vol[o];
-                    mvol[o] = f.viscosity * vol[o];
-                    max = max.max(rho[o]);
-                    if bad.is_none() && (rho[o].is_nan() || rho[o] > limit) {
-                        bad = Some(i);
+                let first = c * chunk;
+                let mass = &ctx.mass[first..first + rho.len()];
+                if let [f] = ctx.fluids {
+                    // One fluid: no per-particle lookup, so the loop vectorises.
+                    for o in 0..rho.len() {
+                        p[o] = f.stiffness * (rho[o] - f.rest_density);
+                        vol[o] = mass[o] / rho[o];
+                        pvol[o] = p[o] * vol[o];
+                        mvol[o] = f.viscosity * vol[o];
+                    }
+                } else {
+                    for o in 0..rho.len() {
+                        let f = &ctx.fluids[fluid[first + o] as usize];
+                        p[o] = f.stiffness * (rho[o] - f.rest_density);
+                        vol[o] = mass[o] / rho[o];
+                        pvol[o] = p[o] * vol[o];
+                        mvol[o] = f.viscosity * vol[o];
                     }
                 }
+                // The largest density (NaN ignored), and whether any is NaN or over the limit,
+                // branch-free; the first such slot is looked for only then.
+                let (mut max, mut over) = (0.0f32, false);
+                for &r in rho.iter() {
+                    max = if r > max { r } else { max };
+                    over |= r.is_nan() | (r > limit);
+                }
+                let bad =
+                    if over { rho.iter().position(|&r| r.is_nan() || r > limit).map(|o| first + o) } else { None };
                 (max, bad)
             })
             .reduce(|| (0.0, None), |a, b| (a.0.max(b.0), a.1.or(b.1)))

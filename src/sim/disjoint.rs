@@ -90,15 +90,34 @@ pub fn fill_chunks(
             let mut slices: [&mut [f32]; 3] =
                 std::array::from_fn(|d| if d < dim { unsafe { out[d].range(range.clone()) } } else { &mut [] });
             fill(range.clone(), &mut slices);
-            let mut max = 0.0f32;
-            for o in 0..range.len() {
-                let mut a2 = 0.0;
-                for s in &slices[..dim] {
-                    a2 += s[o] * s[o];
-                }
-                max = max.max(a2);
-            }
-            max
+            largest_squared_norm(&slices[..dim], range.len())
         })
         .reduce(|| 0.0, f32::max)
+}
+
+/// The largest Σ_d s[d][o]² over `o < len`, NaN ignored, as sixteen running maxima (one per
+/// lane) so that the loop vectorises: `f32::max` folded in order did not, and took 6 % of a
+/// 2D step. The maximum of finite values is the same in any order.
+fn largest_squared_norm(s: &[&mut [f32]], len: usize) -> f32 {
+    const W: usize = 16;
+    let mut lanes = [0.0f32; W];
+    let mut o = 0;
+    while o + W <= len {
+        let mut a2 = [0.0f32; W];
+        for c in s {
+            for (a, &x) in a2.iter_mut().zip(&c[o..o + W]) {
+                *a += x * x;
+            }
+        }
+        for (m, &a) in lanes.iter_mut().zip(&a2) {
+            *m = if a > *m { a } else { *m };
+        }
+        o += W;
+    }
+    let mut max = lanes.iter().fold(0.0f32, |m, &a| if a > m { a } else { m });
+    for o in o..len {
+        let a2 = s.iter().fold(0.0f32, |a, c| a + c[o] * c[o]);
+        max = if a2 > max { a2 } else { max };
+    }
+    max
 }

@@ -218,7 +218,7 @@ fn node_group<V: Vector, L: Lanes, const G: usize, const K: usize>(
                     r2 = s.mul_add(t, t, r2);
                 }
                 let w = s.sub(h2, r2);
-                let vw = s.keep(s.mul(s.mul(s.mul(w, w), w), volume), s.and(valid, s.lt(r2, h2)));
+                let vw = s.keep(s.mul(s.mul(s.mul(w, w), w), volume), s.lt_in(valid, r2, h2));
                 c[g] = s.add(c[g], vw);
                 for k in 0..K {
                     a[g][k] = s.mul_add(vw, attr[k], a[g][k]);

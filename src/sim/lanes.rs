@@ -28,6 +28,12 @@ pub unsafe trait Lanes: Copy + Send + Sync {
     fn mul_add(self, a: Self::F, b: Self::F, c: Self::F) -> Self::F;
     fn lt(self, a: Self::F, b: Self::F) -> Self::M;
     fn and(self, a: Self::M, b: Self::M) -> Self::M;
+    /// `a < b` in the lanes of `m` (unset elsewhere): `and(m, lt(a, b))`, which AVX-512 does
+    /// in one masked compare instead of moving masks through general registers.
+    #[inline(always)]
+    fn lt_in(self, m: Self::M, a: Self::F, b: Self::F) -> Self::M {
+        self.and(m, self.lt(a, b))
+    }
     fn any(self, m: Self::M) -> bool;
     /// `a` where `m` is set, +0 elsewhere.
     fn keep(self, a: Self::F, m: Self::M) -> Self::F;
@@ -196,6 +202,10 @@ mod x86 {
         #[inline(always)]
         fn and(self, a: Self::M, b: Self::M) -> Self::M {
             a & b
+        }
+        #[inline(always)]
+        fn lt_in(self, m: Self::M, a: Self::F, b: Self::F) -> Self::M {
+            unsafe { _mm512_mask_cmp_ps_mask::<_CMP_LT_OQ>(m, a, b) }
         }
         #[inline(always)]
         fn any(self, m: Self::M) -> bool {
@@ -387,6 +397,11 @@ mod tests {
                 p.and(p.lt(px, py), p.first(11)),
             ));
             assert_eq!(got.to_bits(), want.to_bits(), "at {at}");
+            let (m, pm) = (s.first(11), p.first(11));
+            assert_eq!(
+                s.sum(s.keep(x, s.lt_in(m, x, y))).to_bits(),
+                p.sum(p.keep(px, p.and(pm, p.lt(px, py)))).to_bits()
+            );
             assert!(!s.any(s.lt(x, s.splat(-100.0))));
             assert!(s.any(s.first(1)));
             assert_eq!(s.sum(s.add(x, s.splat(1.0))).to_bits(), p.sum(p.add(px, p.splat(1.0))).to_bits());

@@ -346,7 +346,7 @@ fn density_group<V: Vector, L: Lanes, const K: usize>(
                 }
                 let w = s.sub(h2, r2);
                 let term = s.mul(s.mul(s.mul(w, w), w), m);
-                acc[k] = s.add(acc[k], s.keep(term, s.and(valid, s.lt(r2, h2))));
+                acc[k] = s.add(acc[k], s.keep(term, s.lt_in(valid, r2, h2)));
             }
             c += LANES;
         }
@@ -447,7 +447,7 @@ fn force_group<V: Vector, L: Lanes, const K: usize>(
                 }
                 // r2 > 0 skips the particle itself (and exact duplicates, whose direction is
                 // undefined).
-                ok[k] = s.and(s.and(valid, s.lt(r2[k], h2)), s.lt(zero, r2[k]));
+                ok[k] = s.lt_in(s.lt_in(valid, r2[k], h2), zero, r2[k]);
                 any |= s.any(ok[k]);
             }
             // Many chunks of a 3D neighbourhood hold no neighbour: skip their sqrt and

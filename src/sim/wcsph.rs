@@ -735,7 +735,7 @@ fn grad_c_of<V: Vector, L: Lanes>(s: L, ctx: &PairCtx<'_, V>, grid: &Grid<V>, i:
                 }
                 r2 = s.mul_add(dx[d], dx[d], r2);
             }
-            let ok = s.and(s.and(s.first(end - c as u32), s.lt(r2, h2)), s.lt(zero, r2));
+            let ok = s.lt_in(s.lt_in(s.first(end - c as u32), r2, h2), zero, r2);
             if s.any(ok) {
                 let t = s.sub(one, s.mul(s.sqrt(r2), inv_h));
                 // SAFETY: as above.
@@ -823,7 +823,7 @@ fn rate_of<V: Vector, L: Lanes>(s: L, ctx: &PairCtx<'_, V>, grid: &Grid<V>, i: u
                 }
                 r2 = s.mul_add(dx[d], dx[d], r2);
             }
-            let ok = s.and(s.and(s.first(end - c as u32), s.lt(r2, h2)), s.lt(zero, r2));
+            let ok = s.lt_in(s.lt_in(s.first(end - c as u32), r2, h2), zero, r2);
             if s.any(ok) {
                 let t = s.sub(one, s.mul(s.sqrt(r2), inv_h));
                 let t3 = s.mul(s.mul(t, t), t);
@@ -860,7 +860,7 @@ fn rate_of<V: Vector, L: Lanes>(s: L, ctx: &PairCtx<'_, V>, grid: &Grid<V>, i: u
                     r2 = s.mul_add(t, t, r2);
                     vd = s.mul_add(vi[d], t, vd);
                 }
-                let ok = s.and(s.and(s.first(end - c as u32), s.lt(r2, h2)), s.lt(zero, r2));
+                let ok = s.lt_in(s.lt_in(s.first(end - c as u32), r2, h2), zero, r2);
                 if s.any(ok) {
                     let t = s.sub(one, s.mul(s.sqrt(r2), inv_h));
                     wall = s.add(wall, s.keep(s.mul(s.mul(s.mul(t, t), t), vd), ok));
@@ -906,7 +906,7 @@ fn force_of<V: Vector, L: Lanes>(s: L, ctx: &PairCtx<'_, V>, grid: &Grid<V>, i: 
                 }
                 r2 = s.mul_add(dx[d], dx[d], r2);
             }
-            let ok = s.and(s.and(s.first(end - c as u32), s.lt(r2, h2)), s.lt(zero, r2));
+            let ok = s.lt_in(s.lt_in(s.first(end - c as u32), r2, h2), zero, r2);
             if s.any(ok) {
                 let t = s.sub(one, s.mul(s.sqrt(r2), inv_h));
                 let t3 = s.keep(s.mul(s.mul(t, t), t), ok);
@@ -961,7 +961,7 @@ fn force_of<V: Vector, L: Lanes>(s: L, ctx: &PairCtx<'_, V>, grid: &Grid<V>, i: 
                     r2 = s.mul_add(dx[d], dx[d], r2);
                     vr = s.mul_add(vi[d], dx[d], vr);
                 }
-                let ok = s.and(s.and(s.first(end - c as u32), s.lt(r2, h2)), s.lt(zero, r2));
+                let ok = s.lt_in(s.lt_in(s.first(end - c as u32), r2, h2), zero, r2);
                 if s.any(ok) {
                     let t = s.sub(one, s.mul(s.sqrt(r2), inv_h));
                     let t3 = s.keep(s.mul(s.mul(t, t), t), ok);
@@ -1010,7 +1010,7 @@ fn wall_pressure_of<V: Vector, L: Lanes>(s: L, ctx: &PairCtx<'_, V>, grid: &Grid
                 r2 = s.mul_add(t, t, r2);
                 gd = s.mul_add(g[d], t, gd);
             }
-            let ok = s.and(s.first(end - c as u32), s.lt(r2, h2));
+            let ok = s.lt_in(s.first(end - c as u32), r2, h2);
             if s.any(ok) {
                 let q = s.mul(s.sqrt(r2), inv_h);
                 let t = s.sub(one, q);

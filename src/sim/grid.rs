@@ -151,15 +151,17 @@ impl<V: Vector> Grid<V> {
         let cells = dims[0] * dims[1] * dims[2];
         let parts = if n < 2 * SORT_CHUNK { 1 } else { rayon::current_num_threads().clamp(1, 16) };
         let part_len = n.div_ceil(parts).max(1);
-        self.part_counts.clear();
+        // Each part zeroes its own counts, in parallel: a serial clear of the whole table
+        // (a few bytes a cell per part) was a visible share of a 2D step on two threads.
         self.part_counts.resize(parts * cells, 0);
         let keys = &self.keys;
         self.part_counts.par_chunks_mut(cells).enumerate().for_each(|(p, counts)| {
+            counts.fill(0);
             for &k in &keys[(p * part_len).min(n)..((p + 1) * part_len).min(n)] {
                 counts[k as usize] += 1;
             }
         });
-        self.cell_start.clear();
+        // Every entry is written below.
         self.cell_start.resize(cells + 1, 0);
         let mut running = 0u32;
         for c in 0..cells {

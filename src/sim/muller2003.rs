@@ -99,9 +99,11 @@ impl Muller2003 {
         limit: f32,
     ) -> (f32, Option<usize>) {
         let n = density.len();
+        // Slots below n are all written by the pass: only the padding needs zeros. (Clearing
+        // the whole arrays was a serial memset of 16 bytes a particle every step.)
         for v in [&mut self.pressure, &mut self.volume, &mut self.pressure_volume, &mut self.viscosity_volume] {
-            v.clear();
             v.resize(n + LANES, 0.0);
+            v[n..].fill(0.0);
         }
         // The lane loops read up to LANES past any slot without bounds checks: prove the padding.
         for d in 0..V::DIM {

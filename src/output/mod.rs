@@ -116,6 +116,23 @@ enum Job {
     /// A frame still to be drawn, here rather than in the step loop.
     Draft(u64, Box<Draft>),
     Dump(u64, Dump),
+    /// A frame whose PNG is written, still to be added to the GIF.
+    Gif(Image),
+}
+
+/// What is left of a job after one stage of it, and a frame buffer it no longer needs.
+struct Next {
+    then: Option<Job>,
+    spare: Option<Vec<u8>>,
+}
+
+impl Next {
+    fn then(job: Job) -> Self {
+        Self { then: Some(job), spare: None }
+    }
+    fn done(spare: Option<Vec<u8>>) -> Self {
+        Self { then: None, spare }
+    }
 }
 
 /// What the output queue wrote.
@@ -170,7 +187,8 @@ const SPARE_LIMIT: usize = 4;
 /// of the step then waits for it. A pool worker that takes an encoding job simply leaves the
 /// step's other pieces to the rest (measured on the dam break: the step ran 1.6 times slower
 /// beside a separate encoder thread). Each job writes one entry and schedules the next, so a
-/// thread that picks one up while waiting in the step is held for one frame at most.
+/// thread that picks one up while waiting in the step is held for one stage at most: drawing a
+/// frame, its PNG, or its GIF frame (staged, the dam break's frames cost a third less wall time).
 pub struct OutputQueue {
     shared: Arc<Shared>,
 }
@@ -282,8 +300,11 @@ fn schedule(shared: &Arc<Shared>) {
         let written = write_job(&mut lock(&shared.writers), job, buffer);
         let mut q = lock(&shared.queue);
         match written {
-            Ok(buffer) => {
-                if let Some(b) = buffer
+            Ok(next) => {
+                if let Some(job) = next.then {
+                    q.jobs.push_front(job);
+                }
+                if let Some(b) = next.spare
                     && q.spare.len() < SPARE_LIMIT
                 {
                     q.spare.push(b);
@@ -304,16 +325,32 @@ fn schedule(shared: &Arc<Shared>) {
     });
 }
 
-/// Draws and writes one frame, or writes a dump; hands back the frame's buffer. A draft is
-/// drawn into `buffer`, a recycled frame.
-fn write_job(w: &mut Writers, job: Job, buffer: Option<Vec<u8>>) -> Result<Option<Vec<u8>>, OutputError> {
+/// One stage of a job: draws a frame (into `buffer`, a recycled frame), writes its PNG, adds
+/// it to the GIF, or writes a dump. Stages are separate pool jobs, so a worker that takes one
+/// in a gap of the step is back for the step's next pass soon.
+fn write_job(w: &mut Writers, job: Job, buffer: Option<Vec<u8>>) -> Result<Next, OutputError> {
     let start = std::time::Instant::now();
-    let (index, image) = match job {
-        Job::Frame(index, image) => (index, image),
+    let next = match job {
         Job::Draft(index, draft) => {
             let image = draft.draw(&mut w.splatter, buffer);
             w.stats.draw_s += start.elapsed().as_secs_f64();
-            (index, image)
+            Next::then(Job::Frame(index, image))
+        }
+        Job::Frame(index, image) => {
+            if let Some(dir) = &w.plan.png_dir {
+                png::write(&dir.join(frame_name(index, "png")), &image)?;
+                w.stats.pngs += 1;
+                w.stats.png_s += start.elapsed().as_secs_f64();
+            }
+            if w.gif.is_some() { Next::then(Job::Gif(image)) } else { Next::done(Some(image.rgb)) }
+        }
+        Job::Gif(image) => {
+            if let Some(g) = w.gif.as_mut() {
+                g.add_frame(&image)?;
+                w.stats.gif_frames += 1;
+                w.stats.gif_s += start.elapsed().as_secs_f64();
+            }
+            Next::done(Some(image.rgb))
         }
         Job::Dump(index, dump) => {
             if let Some(dir) = &w.plan.csv_dir {
@@ -321,24 +358,11 @@ fn write_job(w: &mut Writers, job: Job, buffer: Option<Vec<u8>>) -> Result<Optio
                 w.stats.dumps += 1;
                 w.stats.csv_s += start.elapsed().as_secs_f64();
             }
-            w.stats.busy_s += start.elapsed().as_secs_f64();
-            return Ok(None);
+            Next::done(None)
         }
     };
-    if let Some(dir) = &w.plan.png_dir {
-        let t = std::time::Instant::now();
-        png::write(&dir.join(frame_name(index, "png")), &image)?;
-        w.stats.pngs += 1;
-        w.stats.png_s += t.elapsed().as_secs_f64();
-    }
-    if let Some(g) = w.gif.as_mut() {
-        let t = std::time::Instant::now();
-        g.add_frame(&image)?;
-        w.stats.gif_frames += 1;
-        w.stats.gif_s += t.elapsed().as_secs_f64();
-    }
     w.stats.busy_s += start.elapsed().as_secs_f64();
-    Ok(Some(image.rgb))
+    Ok(next)
 }
 
 /// The `frame_*.EXT` files in `dir` (none if it does not exist).

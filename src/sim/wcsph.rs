@@ -400,13 +400,23 @@ impl<V: Vector> Wcsph<V> {
         self.rate.resize(n, 0.0);
         let chunk = chunk_for(n);
         if dt > 0.0 {
-            // The densities the particles had, in this step's cell order.
-            self.rho.clear();
-            self.rho.extend_from_slice(density);
-            self.rho.resize(n + LANES, 0.0);
-            self.volume.clear();
-            self.volume.extend((0..n).map(|i| s.mass[i] / density[i]));
-            self.volume.resize(n + LANES, 0.0);
+            // The densities the particles had, in this step's cell order, and their volumes:
+            // every slot below n is written here, in parallel; the padding stays zero.
+            for v in [&mut self.rho, &mut self.volume] {
+                v.resize(n + LANES, 0.0);
+                v[n..].fill(0.0);
+            }
+            let mass = &s.mass[..n];
+            (self.rho[..n].par_chunks_mut(chunk), self.volume[..n].par_chunks_mut(chunk))
+                .into_par_iter()
+                .enumerate()
+                .for_each(|(c, (rho, vol))| {
+                    let at = c * chunk;
+                    rho.copy_from_slice(&density[at..at + rho.len()]);
+                    for ((v, &m), &r) in vol.iter_mut().zip(&mass[at..]).zip(rho.iter()) {
+                        *v = m / r;
+                    }
+                });
             let ctx = PairCtx {
                 len: n,
                 x: s.x,
@@ -438,8 +448,9 @@ impl<V: Vector> Wcsph<V> {
             &mut self.alpha_c,
             &mut self.viscosity,
         ] {
-            v.clear();
+            // The loop below writes every slot below n; the padding stays zero.
             v.resize(n + LANES, 0.0);
+            v[n..].fill(0.0);
         }
         let (rate, fluids) = (&self.rate, &self.fluids);
         (
@@ -558,8 +569,8 @@ impl<V: Vector> Wcsph<V> {
         let g = gravity.to_xyz();
         let chunk = chunk_for(n);
         if self.period.is_some() {
+            // Every slot is written below.
             for d in 0..V::DIM {
-                self.concentration_gradient[d].clear();
                 self.concentration_gradient[d].resize(n, 0.0);
             }
             let [g0, g1, g2] = &mut self.concentration_gradient;

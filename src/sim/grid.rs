@@ -16,6 +16,8 @@ use super::disjoint::Disjoint;
 
 /// Particles per task in the sort's parallel passes.
 const SORT_CHUNK: usize = 8192;
+/// Cells per task in the sort's prefix sum.
+const SCAN_BLOCK: usize = 4096;
 
 /// Rows of cells a particle's candidates can span: (2·reach + 1)^(d−1) with the reach at most 2
 /// (cells of at least h/2); 25 covers every case.
@@ -62,6 +64,8 @@ pub struct Grid<V: Vector> {
     order: Vec<u32>,
     /// Per-part histograms, then cursors, of the parallel counting sort.
     part_counts: Vec<u32>,
+    /// Each block of `SCAN_BLOCK` cells' first slot.
+    block_start: Vec<u32>,
 }
 
 impl<V: Vector> Default for Grid<V> {
@@ -77,6 +81,7 @@ impl<V: Vector> Default for Grid<V> {
             sorted_keys: Vec::new(),
             order: Vec::new(),
             part_counts: Vec::new(),
+            block_start: Vec::new(),
         }
     }
 }
@@ -133,46 +138,67 @@ impl<V: Vector> Grid<V> {
             self.reach = (h / cell).ceil().max(1.0) as usize;
         }
 
-        let (origin, inv_cell, dims) = (self.origin, self.inv_cell, self.dims);
-        self.keys.resize(n, 0);
-        self.keys.par_chunks_mut(SORT_CHUNK).enumerate().for_each(|(c, keys)| {
-            for (o, key) in keys.iter_mut().enumerate() {
-                let i = c * SORT_CHUNK + o;
-                let mut p = [0.0f32; 3];
-                for d in 0..V::DIM {
-                    p[d] = x[d][i];
-                }
-                *key = cell_key::<V>(p, origin.to_xyz(), inv_cell, dims);
-            }
-        });
-
-        // Parallel stable counting sort: each part counts its keys, a prefix sum over
-        // (cell, part) gives every part its slots in each cell, each part scatters in order.
+        let (origin, inv_cell, dims) = (self.origin.to_xyz(), self.inv_cell, self.dims);
+        // Parallel stable counting sort: each part finds its particles' cells and counts them, a
+        // prefix sum over (cell, part) gives every part its slots in each cell, each part
+        // scatters in order.
         let cells = dims[0] * dims[1] * dims[2];
         let parts = if n < 2 * SORT_CHUNK { 1 } else { rayon::current_num_threads().clamp(1, 16) };
         let part_len = n.div_ceil(parts).max(1);
+        self.keys.resize(n, 0);
         // Each part zeroes its own counts, in parallel: a serial clear of the whole table
         // (a few bytes a cell per part) was a visible share of a 2D step on two threads.
         self.part_counts.resize(parts * cells, 0);
-        let keys = &self.keys;
+        let keys = Disjoint::new(&mut self.keys);
         self.part_counts.par_chunks_mut(cells).enumerate().for_each(|(p, counts)| {
+            let range = (p * part_len).min(n)..((p + 1) * part_len).min(n);
+            // SAFETY: the parts' ranges are disjoint.
+            let keys = unsafe { keys.range(range.clone()) };
+            cell_keys::<V>(x, range.start, keys, origin, inv_cell, dims);
             counts.fill(0);
-            for &k in &keys[(p * part_len).min(n)..((p + 1) * part_len).min(n)] {
+            for &k in keys.iter() {
                 counts[k as usize] += 1;
             }
         });
+        let keys = &self.keys;
+        // The prefix sum in blocks of cells, in parallel: each block's total over the parts,
+        // a short serial sum over the blocks, then each block numbers its cells' slots. A serial
+        // pass over every (cell, part) left the other threads idle long enough to fall asleep
+        // before the scatter.
+        let blocks = cells.div_ceil(SCAN_BLOCK);
+        self.block_start.resize(blocks, 0);
+        let counts = &self.part_counts;
+        self.block_start.par_iter_mut().enumerate().for_each(|(b, total)| {
+            let r = b * SCAN_BLOCK..((b + 1) * SCAN_BLOCK).min(cells);
+            *total = (0..parts).map(|p| counts[p * cells + r.start..p * cells + r.end].iter().sum::<u32>()).sum();
+        });
+        let mut running = 0u32;
+        for start in &mut self.block_start {
+            (*start, running) = (running, running + *start);
+        }
         // Every entry is written below.
         self.cell_start.resize(cells + 1, 0);
-        let mut running = 0u32;
-        for c in 0..cells {
-            self.cell_start[c] = running;
-            for p in 0..parts {
-                let count = self.part_counts[p * cells + c];
-                self.part_counts[p * cells + c] = running;
-                running += count;
-            }
-        }
         self.cell_start[cells] = running;
+        let (cursors, cell_start) = (Disjoint::new(&mut self.part_counts), Disjoint::new(&mut self.cell_start));
+        let block_start = &self.block_start;
+        (0..blocks).into_par_iter().for_each(|b| {
+            let r = b * SCAN_BLOCK..((b + 1) * SCAN_BLOCK).min(cells);
+            // SAFETY: the blocks' cell ranges are disjoint, in cell_start and in every part.
+            let starts = unsafe { cell_start.range(r.clone()) };
+            let mut parts_of_block: [&mut [u32]; 16] = Default::default();
+            for (p, slot) in parts_of_block.iter_mut().enumerate().take(parts) {
+                *slot = unsafe { cursors.range(p * cells + r.start..p * cells + r.end) };
+            }
+            let mut running = block_start[b];
+            for (o, start) in starts.iter_mut().enumerate() {
+                *start = running;
+                for cursor in parts_of_block[..parts].iter_mut() {
+                    let count = cursor[o];
+                    cursor[o] = running;
+                    running += count;
+                }
+            }
+        });
         self.order.resize(n, 0);
         self.sorted_keys.resize(n, 0);
         let order = Disjoint::new(&mut self.order);
@@ -360,17 +386,41 @@ fn cell_dims<V: Vector>(lo: V, hi: V, cell: f32) -> [usize; 3] {
     dims
 }
 
-#[inline(always)]
-fn cell_key<V: Vector>(p: [f32; 3], origin: [f32; 3], inv_cell: [f32; 3], dims: [usize; 3]) -> u32 {
-    let mut key = 0usize;
-    let mut stride = 1usize;
-    for (a, &d) in dims.iter().enumerate().take(V::DIM) {
-        // A float-to-int cast saturates (NaN gives 0): a blown-up particle cannot index out.
-        let c = (((p[a] - origin[a]) * inv_cell[a]) as usize).min(d - 1);
-        key += c * stride;
-        stride *= d;
+/// The cells of particles `start..start + keys.len()`, row-major. Each coordinate is clamped
+/// to the grid in floating point before it is truncated, so a blown-up particle (NaN counts as
+/// 0) cannot index out, and the loop vectorises: the saturating float-to-integer cast it
+/// replaces kept the keys at several nanoseconds a particle.
+fn cell_keys<V: Vector>(
+    x: [&[f32]; 3],
+    start: usize,
+    keys: &mut [u32],
+    origin: [f32; 3],
+    inv: [f32; 3],
+    dims: [usize; 3],
+) {
+    let n = keys.len();
+    let top = dims.map(|d| (d - 1) as f32);
+    #[inline(always)]
+    fn axis(p: f32, origin: f32, inv: f32, top: f32) -> u32 {
+        let c = ((p - origin) * inv).max(0.0).min(top);
+        // SAFETY: `max` turns NaN into 0, so `c` is a number in [0, top] and top < 2^31: the
+        // truncation is exact, and unchecked it vectorises (a checked cast went lane by lane).
+        unsafe { c.to_int_unchecked::<i32>() as u32 }
     }
-    key as u32
+    let (sy, sz) = (dims[0] as u32, (dims[0] * dims[1]) as u32);
+    let (xs, ys) = (&x[0][start..start + n], &x[1][start..start + n]);
+    if V::DIM == 2 {
+        for ((k, &px), &py) in keys.iter_mut().zip(xs).zip(ys) {
+            *k = axis(px, origin[0], inv[0], top[0]) + axis(py, origin[1], inv[1], top[1]) * sy;
+        }
+    } else {
+        let zs = &x[2][start..start + n];
+        for (((k, &px), &py), &pz) in keys.iter_mut().zip(xs).zip(ys).zip(zs) {
+            *k = axis(px, origin[0], inv[0], top[0])
+                + axis(py, origin[1], inv[1], top[1]) * sy
+                + axis(pz, origin[2], inv[2], top[2]) * sz;
+        }
+    }
 }
 
 #[cfg(test)]
@@ -410,6 +460,38 @@ mod tests {
         pos.iter()
             .map(|&p| (0..pos.len() as u32).filter(|&j| (p - pos[j as usize]).length_squared() < h * h).collect())
             .collect()
+    }
+
+    #[test]
+    fn cell_keys_clamp_like_a_saturating_cast() {
+        // The key the grid had before the loop was vectorised: a saturating cast, then a clamp.
+        let reference = |p: f32, o: f32, inv: f32, d: usize| (((p - o) * inv) as usize).min(d - 1) as u32;
+        let specials = [f32::NAN, f32::INFINITY, f32::NEG_INFINITY, -1e30, 1e30, -0.0, 0.0, 0.9999999, 41.99999, 42.0];
+        let mut state = 7u32;
+        let mut xs = Vec::new();
+        for k in 0..4000 {
+            state = state.wrapping_mul(747_796_405).wrapping_add(2_891_336_453);
+            let r = (state >> 8) as f32 / (1 << 24) as f32;
+            xs.push(if k % 13 == 0 { specials[k / 13 % specials.len()] } else { -3.0 + 50.0 * r });
+        }
+        let ys: Vec<f32> = xs.iter().rev().map(|v| v * 0.7 + 1.0).collect();
+        let zs: Vec<f32> = xs.iter().map(|v| 2.0 - v).collect();
+        let (origin, inv, dims) = ([-1.0, 0.5, -2.0], [1.0, 1.5, 0.75], [42usize, 61, 33]);
+        let mut keys = vec![0u32; xs.len() - 5];
+        cell_keys::<Vec3>([&xs, &ys, &zs], 5, &mut keys, origin, inv, dims);
+        for (o, &k) in keys.iter().enumerate() {
+            let i = o + 5;
+            let want = reference(xs[i], origin[0], inv[0], dims[0])
+                + reference(ys[i], origin[1], inv[1], dims[1]) * dims[0] as u32
+                + reference(zs[i], origin[2], inv[2], dims[2]) * (dims[0] * dims[1]) as u32;
+            assert_eq!(k, want, "particle {i}: ({}, {}, {})", xs[i], ys[i], zs[i]);
+        }
+        let mut keys2 = vec![0u32; xs.len()];
+        cell_keys::<Vec2>([&xs, &ys, &[]], 0, &mut keys2, origin, inv, dims);
+        for (i, &k) in keys2.iter().enumerate() {
+            let want = reference(xs[i], origin[0], inv[0], dims[0]) + reference(ys[i], origin[1], inv[1], dims[1]) * 42;
+            assert_eq!(k, want, "2D particle {i}");
+        }
     }
 
     #[test]

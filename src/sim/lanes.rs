@@ -6,6 +6,14 @@
 
 pub const LANES: usize = 16;
 
+/// Sizes `v` to `n` slots and `LANES` zeros of padding (the lane loops read past the end),
+/// keeping what the slots held: for arrays whose every slot the caller writes next, so that
+/// no serial pass clears them first.
+pub fn pad_for_lanes(v: &mut Vec<f32>, n: usize) {
+    v.resize(n + LANES, 0.0);
+    v[n..].fill(0.0);
+}
+
 /// The lane operations the SPH loops need.
 ///
 /// # Safety

@@ -22,6 +22,7 @@ use super::grid::{CandidateRanges, Grid};
 use super::kernels::Muller2003Kernels;
 
 pub use super::lanes::LANES;
+use super::lanes::pad_for_lanes;
 use super::lanes::{Kernel, Lanes, dispatch};
 
 /// Most particles per parallel task: large enough that task overhead is small.
@@ -102,8 +103,7 @@ impl Muller2003 {
         // Slots below n are all written by the pass: only the padding needs zeros. (Clearing
         // the whole arrays was a serial memset of 16 bytes a particle every step.)
         for v in [&mut self.pressure, &mut self.volume, &mut self.pressure_volume, &mut self.viscosity_volume] {
-            v.resize(n + LANES, 0.0);
-            v[n..].fill(0.0);
+            pad_for_lanes(v, n);
         }
         // The lane loops read up to LANES past any slot without bounds checks: prove the padding.
         for d in 0..V::DIM {
@@ -132,22 +132,11 @@ impl Muller2003 {
                 dispatch(DensityJob { ctx: &ctx, grid, first: c * chunk, out: rho });
                 let first = c * chunk;
                 let mass = &ctx.mass[first..first + rho.len()];
-                if let [f] = ctx.fluids {
+                let out = [p, vol, pvol, mvol];
+                match ctx.fluids {
                     // One fluid: no per-particle lookup, so the loop vectorises.
-                    for o in 0..rho.len() {
-                        p[o] = f.stiffness * (rho[o] - f.rest_density);
-                        vol[o] = mass[o] / rho[o];
-                        pvol[o] = p[o] * vol[o];
-                        mvol[o] = f.viscosity * vol[o];
-                    }
-                } else {
-                    for o in 0..rho.len() {
-                        let f = &ctx.fluids[fluid[first + o] as usize];
-                        p[o] = f.stiffness * (rho[o] - f.rest_density);
-                        vol[o] = mass[o] / rho[o];
-                        pvol[o] = p[o] * vol[o];
-                        mvol[o] = f.viscosity * vol[o];
-                    }
+                    [f] => particle_terms(rho, mass, out, |_| *f),
+                    fluids => particle_terms(rho, mass, out, |o| fluids[fluid[first + o] as usize]),
                 }
                 // The largest density (NaN ignored), and whether any is NaN or over the limit,
                 // branch-free; the first such slot is looked for only then.
@@ -279,6 +268,20 @@ impl<V: Vector> Kernel for ForceJob<'_, '_, V> {
 const DENSITY_GROUP: usize = 4;
 const fn force_group_of<V: Vector>() -> usize {
     if V::DIM == 2 { 4 } else { 2 }
+}
+
+/// Each particle's pressure, volume, pressure × volume and viscosity × volume from its density
+/// and mass, with the constants of its fluid (`fluid_of(o)`).
+#[inline(always)]
+fn particle_terms(rho: &[f32], mass: &[f32], out: [&mut [f32]; 4], fluid_of: impl Fn(usize) -> FluidConstants) {
+    let [p, vol, pvol, mvol] = out;
+    for o in 0..rho.len() {
+        let f = fluid_of(o);
+        p[o] = f.stiffness * (rho[o] - f.rest_density);
+        vol[o] = mass[o] / rho[o];
+        pvol[o] = p[o] * vol[o];
+        mvol[o] = f.viscosity * vol[o];
+    }
 }
 
 #[inline(always)]

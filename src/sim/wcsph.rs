@@ -23,7 +23,7 @@ use rayon::prelude::*;
 use super::Vector;
 use super::disjoint::{Disjoint, fill_chunks};
 use super::grid::Grid;
-use super::lanes::{Kernel, Lanes, dispatch};
+use super::lanes::{Kernel, Lanes, dispatch, pad_for_lanes};
 use super::muller2003::{LANES, chunk_for};
 
 /// The Wendland C2 kernel with support radius h: W = α (1 − q)⁴ (1 + 4q), q = r/h ≤ 1, with
@@ -403,8 +403,7 @@ impl<V: Vector> Wcsph<V> {
             // The densities the particles had, in this step's cell order, and their volumes:
             // every slot below n is written here, in parallel; the padding stays zero.
             for v in [&mut self.rho, &mut self.volume] {
-                v.resize(n + LANES, 0.0);
-                v[n..].fill(0.0);
+                pad_for_lanes(v, n);
             }
             let mass = &s.mass[..n];
             (self.rho[..n].par_chunks_mut(chunk), self.volume[..n].par_chunks_mut(chunk))
@@ -448,9 +447,8 @@ impl<V: Vector> Wcsph<V> {
             &mut self.alpha_c,
             &mut self.viscosity,
         ] {
-            // The loop below writes every slot below n; the padding stays zero.
-            v.resize(n + LANES, 0.0);
-            v[n..].fill(0.0);
+            // The loop below writes every slot below n.
+            pad_for_lanes(v, n);
         }
         let (rate, fluids) = (&self.rate, &self.fluids);
         (

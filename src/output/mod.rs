@@ -188,7 +188,8 @@ const SPARE_LIMIT: usize = 4;
 /// step's other pieces to the rest (measured on the dam break: the step ran 1.6 times slower
 /// beside a separate encoder thread). Each job writes one entry and schedules the next, so a
 /// thread that picks one up while waiting in the step is held for one stage at most: drawing a
-/// frame, its PNG, or its GIF frame (staged, the dam break's frames cost a third less wall time).
+/// frame, its PNG, or its GIF frame (staged, the dam break's frames added about half the wall
+/// time they did as one job).
 pub struct OutputQueue {
     shared: Arc<Shared>,
 }

@@ -14,8 +14,11 @@ use rayon::prelude::*;
 use super::Vector;
 use super::disjoint::Disjoint;
 
-/// Particles per task in the sort's parallel passes.
+/// The sort splits the particles into parts (one per thread) only from two of these up, and
+/// the bounds pass takes at least this many particles a task.
 const SORT_CHUNK: usize = 8192;
+/// Parts of the counting sort at most.
+const MAX_PARTS: usize = 16;
 /// Cells per task in the sort's prefix sum.
 const SCAN_BLOCK: usize = 4096;
 
@@ -143,7 +146,7 @@ impl<V: Vector> Grid<V> {
         // prefix sum over (cell, part) gives every part its slots in each cell, each part
         // scatters in order.
         let cells = dims[0] * dims[1] * dims[2];
-        let parts = if n < 2 * SORT_CHUNK { 1 } else { rayon::current_num_threads().clamp(1, 16) };
+        let parts = if n < 2 * SORT_CHUNK { 1 } else { rayon::current_num_threads().clamp(1, MAX_PARTS) };
         let part_len = n.div_ceil(parts).max(1);
         self.keys.resize(n, 0);
         // Each part zeroes its own counts, in parallel: a serial clear of the whole table
@@ -166,10 +169,11 @@ impl<V: Vector> Grid<V> {
         // pass over every (cell, part) left the other threads idle long enough to fall asleep
         // before the scatter.
         let blocks = cells.div_ceil(SCAN_BLOCK);
+        let block_cells = |b: usize| b * SCAN_BLOCK..((b + 1) * SCAN_BLOCK).min(cells);
         self.block_start.resize(blocks, 0);
         let counts = &self.part_counts;
         self.block_start.par_iter_mut().enumerate().for_each(|(b, total)| {
-            let r = b * SCAN_BLOCK..((b + 1) * SCAN_BLOCK).min(cells);
+            let r = block_cells(b);
             *total = (0..parts).map(|p| counts[p * cells + r.start..p * cells + r.end].iter().sum::<u32>()).sum();
         });
         let mut running = 0u32;
@@ -182,10 +186,10 @@ impl<V: Vector> Grid<V> {
         let (cursors, cell_start) = (Disjoint::new(&mut self.part_counts), Disjoint::new(&mut self.cell_start));
         let block_start = &self.block_start;
         (0..blocks).into_par_iter().for_each(|b| {
-            let r = b * SCAN_BLOCK..((b + 1) * SCAN_BLOCK).min(cells);
+            let r = block_cells(b);
             // SAFETY: the blocks' cell ranges are disjoint, in cell_start and in every part.
             let starts = unsafe { cell_start.range(r.clone()) };
-            let mut parts_of_block: [&mut [u32]; 16] = Default::default();
+            let mut parts_of_block: [&mut [u32]; MAX_PARTS] = Default::default();
             for (p, slot) in parts_of_block.iter_mut().enumerate().take(parts) {
                 *slot = unsafe { cursors.range(p * cells + r.start..p * cells + r.end) };
             }

@@ -35,34 +35,28 @@ pub enum Style {
 /// Reusable binning buffers and the depth buffer.
 #[derive(Debug, Default)]
 pub struct Splatter {
+    bins: Bins,
+    depth: Vec<f32>,
+    stamps: Option<Stamps>,
+    placed: Vec<Placed>,
+}
+
+/// Discs binned by band: a counting sort of (band, disc) pairs that keeps disc order within
+/// a band.
+#[derive(Debug, Default)]
+struct Bins {
     band_start: Vec<u32>,
     items: Vec<u32>,
     cursor: Vec<u32>,
-    depth: Vec<f32>,
-    stamps: Option<Stamps>,
 }
 
-impl Splatter {
-    /// Paints `discs` in order over `rgb` (`width × height`, 3 bytes a pixel).
-    pub fn paint(&mut self, rgb: &mut [u8], width: usize, height: usize, discs: &[Disc], style: Style) {
-        let bands = height.div_ceil(BAND);
-        let span = |d: &Disc| -> Option<(usize, usize)> {
-            // The reach, and a sixteenth of a pixel for a stamp's snapped centre.
-            let r = d.radius.max(0.5) + 0.5 + 1.0 / SUBPIXEL as f32;
-            let (y0, y1) = (d.y - r, d.y + r);
-            let (x0, x1) = (d.x - r, d.x + r);
-            if !(y1 >= 0.0 && y0 < height as f32 && x1 >= 0.0 && x0 < width as f32) {
-                return None; // off screen, or NaN
-            }
-            let b0 = floor_pos(y0) / BAND;
-            let b1 = floor_pos(y1).min(height - 1) / BAND;
-            Some((b0, b1))
-        };
-        // Counting sort of (band, disc) pairs, keeping disc order within a band.
+impl Bins {
+    /// Bins discs `0..n`, disc `i` into the bands `range(i)` (inclusive), if any.
+    fn fill(&mut self, bands: usize, n: usize, range: impl Fn(usize) -> Option<(usize, usize)>) {
         self.band_start.clear();
         self.band_start.resize(bands + 1, 0);
-        for d in discs {
-            if let Some((b0, b1)) = span(d) {
+        for i in 0..n {
+            if let Some((b0, b1)) = range(i) {
                 for b in b0..=b1 {
                     self.band_start[b + 1] += 1;
                 }
@@ -74,34 +68,68 @@ impl Splatter {
         self.items.resize(self.band_start[bands] as usize, 0);
         self.cursor.clear();
         self.cursor.extend_from_slice(&self.band_start[..bands]);
-        for (i, d) in discs.iter().enumerate() {
-            if let Some((b0, b1)) = span(d) {
+        for i in 0..n {
+            if let Some((b0, b1)) = range(i) {
                 for b in b0..=b1 {
                     self.items[self.cursor[b] as usize] = i as u32;
                     self.cursor[b] += 1;
                 }
             }
         }
-        let (band_start, items) = (&self.band_start, &self.items);
+    }
+
+    /// The discs of band `b`, in order.
+    fn band(&self, b: usize) -> &[u32] {
+        &self.items[self.band_start[b] as usize..self.band_start[b + 1] as usize]
+    }
+}
+
+impl Splatter {
+    /// Paints `discs` in order over `rgb` (`width × height`, 3 bytes a pixel).
+    pub fn paint(&mut self, rgb: &mut [u8], width: usize, height: usize, discs: &[Disc], style: Style) {
+        let bands = height.div_ceil(BAND);
+        let on_screen = |d: &Disc| -> Option<(f32, f32)> {
+            // The reach, and a sixteenth of a pixel for a stamp's snapped centre.
+            let r = d.radius.max(0.5) + 0.5 + 1.0 / SUBPIXEL as f32;
+            let (y0, y1) = (d.y - r, d.y + r);
+            let (x0, x1) = (d.x - r, d.x + r);
+            // Off screen, or NaN.
+            (y1 >= 0.0 && y0 < height as f32 && x1 >= 0.0 && x0 < width as f32).then_some((y0, y1))
+        };
         if style == Style::Flat
             && let Some(first) = discs.first()
             && discs.iter().all(|d| d.radius.to_bits() == first.radius.to_bits())
             && let Some(stamps) = Stamps::cached(&mut self.stamps, first.radius)
         {
+            // Each disc is placed once (its stamp and corner), and binned by the rows its stamp
+            // covers.
+            self.placed.clear();
+            self.placed.extend(discs.iter().map(|d| match on_screen(d) {
+                Some(_) => stamps.place(d),
+                None => Placed::OFF,
+            }));
+            let placed = &self.placed;
+            self.bins.fill(bands, placed.len(), |i| {
+                stamps.rows_covered(&placed[i], height).map(|(y0, y1)| (y0 / BAND, (y1 - 1) / BAND))
+            });
+            let bins = &self.bins;
             rgb.par_chunks_mut(BAND * width * 3).with_max_len(1).enumerate().for_each(|(b, rows)| {
-                let row0 = b * BAND;
                 let nrows = rows.len() / (width * 3);
-                for &i in &items[band_start[b] as usize..band_start[b + 1] as usize] {
-                    stamps.paint(rows, width, row0, nrows, &discs[i as usize]);
+                for &i in bins.band(b) {
+                    stamps.paint(rows, width, b * BAND, nrows, &placed[i as usize]);
                 }
             });
             return;
         }
+        self.bins.fill(bands, discs.len(), |i| {
+            on_screen(&discs[i]).map(|(y0, y1)| (floor_pos(y0) / BAND, floor_pos(y1).min(height - 1) / BAND))
+        });
+        let bins = &self.bins;
         match style {
             Style::Flat => rgb.par_chunks_mut(BAND * width * 3).with_max_len(1).enumerate().for_each(|(b, rows)| {
                 let row0 = b * BAND;
                 let nrows = rows.len() / (width * 3);
-                for &i in &items[band_start[b] as usize..band_start[b + 1] as usize] {
+                for &i in bins.band(b) {
                     paint_disc(rows, width, row0, nrows, &discs[i as usize]);
                 }
             }),
@@ -112,7 +140,7 @@ impl Splatter {
                     |(b, (rows, depth))| {
                         let row0 = b * BAND;
                         let nrows = rows.len() / (width * 3);
-                        for &i in &items[band_start[b] as usize..band_start[b + 1] as usize] {
+                        for &i in bins.band(b) {
                             paint_sphere(rows, depth, width, row0, nrows, &discs[i as usize], light);
                         }
                     },
@@ -190,14 +218,30 @@ struct Stamps {
     radius_bits: u32,
     /// Offsets from the centre pixel run over `-half..=half` in x and y.
     half: usize,
-    /// Per stamp and row, the columns with coverage: `first..end` in `0..side`.
-    spans: Vec<(u8, u8)>,
-    /// Per stamp, `side × side` coverages (0..=256).
+    side: usize,
+    /// Per stamp, the rows with coverage: `first..end` in `0..side`.
+    rows: Vec<(u8, u8)>,
+    /// Per stamp, `side × side` coverages (0..=256), for stamps clipped by the image's sides.
     covers: Vec<u16>,
-    /// Per stamp row, its coverages from `first` on in windows of `WINDOW` pixels, each
-    /// repeated for the three channels (0 past `end`): `windows` per row.
+    /// Per stamp row, its coverages in windows of `WINDOW` pixels from the stamp's left column,
+    /// each repeated for the three channels (0 past the stamp): `windows` per row. Zero
+    /// coverage blends to the same pixel, so a whole window is blended at once.
     wide: Vec<[u16; 3 * WINDOW]>,
     windows: usize,
+}
+
+/// A disc on screen as its stamp and the stamp's top-left pixel.
+#[derive(Clone, Copy, Debug)]
+struct Placed {
+    left: i32,
+    top: i32,
+    /// `u32::MAX`: off screen.
+    stamp: u32,
+    rgb: Rgb,
+}
+
+impl Placed {
+    const OFF: Self = Self { left: 0, top: 0, stamp: u32::MAX, rgb: [0; 3] };
 }
 
 /// Pixels blended at once by the stamp path, as 8 × 3 lanes of u16.
@@ -222,90 +266,125 @@ impl Stamps {
         // Pixels with coverage lie within reach of the centre, which is inside the centre pixel.
         let half = ceil_pos(pen.reach + 0.5);
         let side = 2 * half + 1;
-        let mut spans = Vec::with_capacity(SUBPIXEL * SUBPIXEL * side);
+        let windows = side.div_ceil(WINDOW);
+        let mut rows = Vec::with_capacity(SUBPIXEL * SUBPIXEL);
         let mut covers = Vec::with_capacity(SUBPIXEL * SUBPIXEL * side * side);
         for qy in 0..SUBPIXEL {
             for qx in 0..SUBPIXEL {
                 let (sx, sy) = ((qx as f32 + 0.5) / SUBPIXEL as f32, (qy as f32 + 0.5) / SUBPIXEL as f32);
+                let start = covers.len();
                 for oy in 0..side {
                     let dy = (oy as f32 - half as f32) + 0.5 - sy;
-                    let row: Vec<u16> =
-                        (0..side).map(|ox| pen.cover((ox as f32 - half as f32) + 0.5 - sx, dy * dy) as u16).collect();
-                    let first = row.iter().position(|&c| c > 0).unwrap_or(0);
-                    let end = row.iter().rposition(|&c| c > 0).map_or(0, |l| l + 1);
-                    spans.push((first as u8, end as u8));
-                    covers.extend(row);
+                    covers.extend((0..side).map(|ox| pen.cover((ox as f32 - half as f32) + 0.5 - sx, dy * dy) as u16));
                 }
+                let covered = |oy: &usize| covers[start + oy * side..start + (oy + 1) * side].iter().any(|&c| c > 0);
+                let first = (0..side).find(covered).unwrap_or(0);
+                let end = (0..side).rfind(covered).map_or(first, |l| l + 1);
+                rows.push((first as u8, end as u8));
             }
         }
-        let windows = side.div_ceil(WINDOW);
-        let mut wide = Vec::with_capacity(spans.len() * windows);
-        for (row, &(first, _)) in spans.iter().enumerate() {
-            let covers = &covers[row * side..(row + 1) * side];
-            for w in 0..windows {
-                wide.push(std::array::from_fn(|k| {
-                    covers.get(usize::from(first) + w * WINDOW + k / 3).copied().unwrap_or(0)
-                }));
-            }
-        }
-        Self { radius_bits: radius.to_bits(), half, spans, covers, wide, windows }
+        let wide = covers
+            .chunks_exact(side)
+            .flat_map(|row| {
+                (0..windows).map(move |w| std::array::from_fn(|k| row.get(w * WINDOW + k / 3).copied().unwrap_or(0)))
+            })
+            .collect();
+        Self { radius_bits: radius.to_bits(), half, side, rows, covers, wide, windows }
     }
 
-    /// Blends the stamp of `disc` into the band's rows `row0..row0 + nrows`.
-    #[inline]
-    fn paint(&self, rows: &mut [u8], width: usize, row0: usize, nrows: usize, disc: &Disc) {
+    /// The stamp and corner of an on-screen disc: its centre snapped to its 1/16-pixel cell.
+    fn place(&self, disc: &Disc) -> Placed {
         let (fx, fy) = (floor(disc.x), floor(disc.y));
         let cell = |f: f32| ((f * SUBPIXEL as f32) as usize).min(SUBPIXEL - 1);
         let (qx, qy) = (cell(disc.x - fx), cell(disc.y - fy));
-        let side = 2 * self.half + 1;
-        let stamp = (qy * SUBPIXEL + qx) * side;
-        // The stamp's top-left pixel; the disc is on screen, so these are small.
-        let (left, top) = (fx as i64 - self.half as i64, fy as i64 - self.half as i64);
-        let src = disc.rgb.map(i32::from);
-        let [r, g, b] = disc.rgb.map(u16::from);
-        let src_wide = [r, g, b, r, g, b, r, g, b, r, g, b, r, g, b, r, g, b, r, g, b, r, g, b];
-        let oy0 = (row0 as i64 - top).max(0) as usize;
-        let oy1 = ((row0 + nrows) as i64 - top).clamp(0, side as i64) as usize;
-        for oy in oy0..oy1 {
-            let (first, end) = self.spans[stamp + oy];
-            let row = ((top + oy as i64) as usize - row0) * width * 3;
-            // Whole windows inside the image: blended a window at a time (pixels past `end`
-            // have coverage 0 and keep their value).
-            let start = left + i64::from(first);
-            let windows = (usize::from(end - first)).div_ceil(WINDOW);
-            if end > first && start >= 0 && start as usize + windows * WINDOW <= width {
-                let at = row + start as usize * 3;
-                let wide = &self.wide[(stamp + oy) * self.windows..][..windows];
-                for (dst, cover) in
-                    rows[at..at + windows * 3 * WINDOW].as_chunks_mut::<{ 3 * WINDOW }>().0.iter_mut().zip(wide)
-                {
-                    blend_window(dst, &src_wide, cover);
+        // On screen, so these are small.
+        let (left, top) = (fx as i32 - self.half as i32, fy as i32 - self.half as i32);
+        Placed { left, top, stamp: (qy * SUBPIXEL + qx) as u32, rgb: disc.rgb }
+    }
+
+    /// The image rows `y0..y1` a placed disc covers, if any.
+    fn rows_covered(&self, p: &Placed, height: usize) -> Option<(usize, usize)> {
+        let &(first, end) = self.rows.get(p.stamp as usize)?;
+        let y0 = (p.top + i32::from(first)).max(0);
+        let y1 = (p.top + i32::from(end)).min(height as i32);
+        (y0 < y1).then_some((y0 as usize, y1 as usize))
+    }
+
+    /// Blends a placed disc into the band's rows `row0..row0 + nrows`.
+    fn paint(&self, rows: &mut [u8], width: usize, row0: usize, nrows: usize, p: &Placed) {
+        let (side, stamp) = (self.side, p.stamp as usize);
+        let (first, end) = self.rows[stamp];
+        let oy0 = (row0 as i32 - p.top).max(i32::from(first)) as usize;
+        let oy1 = ((row0 + nrows) as i32 - p.top).min(i32::from(end)) as usize;
+        let stride = width * 3;
+        if p.left >= 0 && p.left as usize + self.windows * WINDOW <= width {
+            // The whole stamp is inside the image: a window at a time.
+            let [r, g, b] = p.rgb.map(u16::from);
+            let src = [r, g, b, r, g, b, r, g, b, r, g, b, r, g, b, r, g, b, r, g, b, r, g, b];
+            let span = self.windows * 3 * WINDOW;
+            for oy in oy0..oy1 {
+                let at = ((p.top + oy as i32) as usize - row0) * stride + p.left as usize * 3;
+                let wide = &self.wide[(stamp * side + oy) * self.windows..][..self.windows];
+                for (dst, cover) in rows[at..at + span].as_chunks_mut::<{ 3 * WINDOW }>().0.iter_mut().zip(wide) {
+                    blend_window(dst, &src, cover);
                 }
-                continue;
             }
-            let x0 = start.max(0);
-            let x1 = (left + i64::from(end)).min(width as i64);
-            if x0 >= x1 {
-                continue;
-            }
-            let (x0, x1) = (x0 as usize, x1 as usize);
-            let covers = &self.covers[(stamp + oy) * side..][(x0 as i64 - left) as usize..(x1 as i64 - left) as usize];
-            for (p, &cover) in rows[row + x0 * 3..row + x1 * 3].as_chunks_mut::<3>().0.iter_mut().zip(covers) {
-                *p = blend(*p, src, i32::from(cover));
+            return;
+        }
+        // Clipped by the image's left or right side: pixel by pixel.
+        let src = p.rgb.map(i32::from);
+        let x0 = p.left.max(0) as usize;
+        let x1 = (p.left + side as i32).clamp(0, width as i32) as usize;
+        if x0 >= x1 {
+            return;
+        }
+        for oy in oy0..oy1 {
+            let row = ((p.top + oy as i32) as usize - row0) * stride;
+            let covers = &self.covers[(stamp * side + oy) * side..][x0 - p.left as usize..];
+            for (q, &cover) in rows[row + x0 * 3..row + x1 * 3].as_chunks_mut::<3>().0.iter_mut().zip(covers) {
+                *q = blend(*q, src, i32::from(cover));
             }
         }
     }
 }
 
-/// [`blend`] of a window of pixels, in u16 lanes the compiler vectorises: d + ⌊((s − d)c + 128)/256⌋
-/// is ⌊(d(256 − c) + sc + 128)/256⌋, whose terms are non-negative and below 2^16.
+/// [`blend`] of a window of pixels, in u16 lanes: d + ⌊((s − d)c + 128)/256⌋ is
+/// ⌊(d(256 − c) + sc + 128)/256⌋, whose terms are non-negative and below 2^16. On x86-64 it is
+/// written with SSE2 (which every x86-64 CPU has): left to itself, the compiler vectorised
+/// across a stamp's rows with byte gathers and scatters, at a third of the speed.
 #[inline(always)]
 fn blend_window(dst: &mut [u8; 3 * WINDOW], src: &[u16; 3 * WINDOW], cover: &[u16; 3 * WINDOW]) {
-    let mut out = [0u8; 3 * WINDOW];
-    for k in 0..3 * WINDOW {
-        out[k] = ((u16::from(dst[k]) * (256 - cover[k]) + src[k] * cover[k] + 128) >> 8) as u8;
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::*;
+        // SAFETY: SSE2 is part of x86-64; the loads and stores stay within the three arrays
+        // (24 bytes of `dst`, 48 of `src` and `cover`).
+        unsafe {
+            let zero = _mm_setzero_si128();
+            let d = dst.as_mut_ptr();
+            let head = _mm_loadu_si128(d.cast());
+            let tail = _mm_loadl_epi64(d.add(16).cast());
+            let lanes = [_mm_unpacklo_epi8(head, zero), _mm_unpackhi_epi8(head, zero), _mm_unpacklo_epi8(tail, zero)];
+            let (full, half) = (_mm_set1_epi16(256), _mm_set1_epi16(128));
+            let out = std::array::from_fn::<_, 3, _>(|k| {
+                let c = _mm_loadu_si128(cover.as_ptr().add(8 * k).cast());
+                let s = _mm_loadu_si128(src.as_ptr().add(8 * k).cast());
+                let keep = _mm_mullo_epi16(lanes[k], _mm_sub_epi16(full, c));
+                _mm_srli_epi16(_mm_add_epi16(_mm_add_epi16(keep, _mm_mullo_epi16(s, c)), half), 8)
+            });
+            // The results are at most 255: the signed saturating pack keeps them.
+            _mm_storeu_si128(d.cast(), _mm_packus_epi16(out[0], out[1]));
+            _mm_storel_epi64(d.add(16).cast(), _mm_packus_epi16(out[2], zero));
+        }
     }
-    *dst = out;
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        let mut out = [0u8; 3 * WINDOW];
+        for k in 0..3 * WINDOW {
+            out[k] = ((u16::from(dst[k]) * (256 - cover[k]) + src[k] * cover[k] + 128) >> 8) as u8;
+        }
+        *dst = out;
+    }
 }
 
 /// `src` over `dst` at `cover`/256, in 8-bit fixed point; written out per channel, as a loop

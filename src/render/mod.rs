@@ -7,7 +7,7 @@ pub mod colour;
 pub mod splat;
 pub mod surface;
 
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 
 use tiny_skia::{Paint, PathBuilder, Pixmap, Stroke, Transform};
 
@@ -61,7 +61,23 @@ pub struct Draft {
     outline: Arc<Vec<(u32, [u8; 4])>>,
     discs: Vec<Disc>,
     style: Style,
+    /// Where the discs' buffer goes back to when the draft is done with.
+    spare: Arc<Mutex<Vec<Vec<Disc>>>>,
 }
+
+impl Drop for Draft {
+    /// Hands the discs' buffer back to the renderer: a new one per frame was faulted in by the
+    /// step loop, a cost on the simulation's critical path.
+    fn drop(&mut self) {
+        let mut spare = self.spare.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        if spare.len() < SPARE_DISCS {
+            spare.push(std::mem::take(&mut self.discs));
+        }
+    }
+}
+
+/// Disc buffers kept for reuse: more than the drafts the output queue holds at once.
+const SPARE_DISCS: usize = 4;
 
 impl Draft {
     /// Paints the frame into `buffer` if it has the right size (a recycled frame), else into a
@@ -109,6 +125,7 @@ pub struct Renderer {
     draw_particles: bool,
     overlay: Overlay,
     discs: Vec<Disc>,
+    spare_discs: Arc<Mutex<Vec<Vec<Disc>>>>,
     order: Vec<(f32, u32, u32)>,
 }
 
@@ -146,6 +163,7 @@ impl Renderer {
             draw_particles: r.particles,
             overlay: Overlay::default(),
             discs: Vec::new(),
+            spare_discs: Arc::default(),
             order: Vec::new(),
         }
     }
@@ -184,7 +202,6 @@ impl Renderer {
             let mut splatter = std::mem::take(&mut self.splatter);
             let image = draft.draw(&mut splatter, buffer);
             self.splatter = splatter;
-            self.discs = draft.discs;
             return image;
         }
         let angle = (f64::from(self.gravity_rotation) * t) as f32;
@@ -218,6 +235,11 @@ impl Renderer {
         if let Some(colour) = self.outline {
             self.update_overlay(&camera, angle, colour, t);
         }
+        if self.discs.capacity() == 0
+            && let Some(buffer) = self.spare_discs.lock().unwrap_or_else(std::sync::PoisonError::into_inner).pop()
+        {
+            self.discs = buffer;
+        }
         self.make_discs(view, &camera);
         Some(Draft {
             width: self.width,
@@ -226,6 +248,7 @@ impl Renderer {
             outline: Arc::clone(&self.overlay.pixels),
             discs: std::mem::take(&mut self.discs),
             style: self.style,
+            spare: Arc::clone(&self.spare_discs),
         })
     }
 
@@ -240,6 +263,8 @@ impl Renderer {
                 self.order.push((depth, view.ids[i], i as u32));
             }
             self.order.sort_unstable_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
+        } else if self.discs_by_id(view, camera) {
+            return;
         } else {
             // Ids are 0..n, each once: placing slot i at its id sorts in linear time.
             self.order.resize(view.len(), (0.0, 0, 0));
@@ -267,6 +292,30 @@ impl Renderer {
                 world_radius: self.radius,
             });
         }
+    }
+
+    /// In 2D every particle projects (no perspective) and ids are 0..n, each once: each disc is
+    /// written at its id's index straight from the particle's slot. False (and no discs) if a
+    /// particle does not project, for the general path.
+    fn discs_by_id<V: Vector>(&mut self, view: &ParticleView<'_, V>, camera: &Camera) -> bool {
+        let none = Disc { x: 0.0, y: 0.0, radius: 0.0, rgb: [0; 3], depth: 0.0, world_radius: 0.0 };
+        self.discs.clear();
+        self.discs.resize(view.len(), none);
+        for i in 0..view.len() {
+            let Some(p) = camera.project(view.position(i).to_xyz()) else {
+                self.discs.clear();
+                return false;
+            };
+            self.discs[view.ids[i] as usize] = Disc {
+                x: p.x,
+                y: p.y,
+                radius: self.radius * p.scale,
+                rgb: self.colours.colour(view, i),
+                depth: 0.0,
+                world_radius: self.radius,
+            };
+        }
+        true
     }
 
     /// Re-rasterises the outline when the view turned or a barrier fell since the last frame,

@@ -6,8 +6,9 @@
 //! first, codes least significant bit first, a clear when the 4096-entry table is full), so any
 //! decoder reads it; the tests decode it with the `gif` crate.
 
-/// Bits of the table's slot index: 8192 slots for at most 3838 entries.
-const SLOT_BITS: u32 = 13;
+/// Bits of the table's slot index: 16384 slots for at most 3838 entries. A quarter full at most,
+/// probes rarely run on; 8192 slots made the dam-break GIF 3-4 % slower.
+const SLOT_BITS: u32 = 14;
 const EMPTY: u32 = u32::MAX;
 const MAX_CODE: u32 = 4095;
 /// Longest run string (one byte repeated) indexed per byte value.

@@ -340,7 +340,7 @@ impl Stamps {
         }
         for oy in oy0..oy1 {
             let row = ((p.top + oy as i32) as usize - row0) * stride;
-            let covers = &self.covers[(stamp * side + oy) * side..][x0 - p.left as usize..];
+            let covers = &self.covers[(stamp * side + oy) * side..][(x0 as i32 - p.left) as usize..];
             for (q, &cover) in rows[row + x0 * 3..row + x1 * 3].as_chunks_mut::<3>().0.iter_mut().zip(covers) {
                 *q = blend(*q, src, i32::from(cover));
             }

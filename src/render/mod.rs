@@ -256,24 +256,18 @@ impl Renderer {
     /// internal order); far to near in 3D, ties broken by id, a total order so any sort gives
     /// the same sequence.
     fn make_discs<V: Vector>(&mut self, view: &ParticleView<'_, V>, camera: &Camera) {
-        self.order.clear();
-        if self.three_d {
-            for i in 0..view.len() {
-                let depth = camera.project(view.position(i).to_xyz()).map_or(f32::NAN, |p| p.depth);
-                self.order.push((depth, view.ids[i], i as u32));
-            }
-            self.order.sort_unstable_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
-        } else if self.discs_by_id(view, camera) {
+        if !self.three_d {
+            self.discs_by_id(view, camera);
             return;
-        } else {
-            // Ids are 0..n, each once: placing slot i at its id sorts in linear time.
-            self.order.resize(view.len(), (0.0, 0, 0));
-            for i in 0..view.len() {
-                self.order[view.ids[i] as usize] = (0.0, view.ids[i], i as u32);
-            }
         }
+        self.order.clear();
+        for i in 0..view.len() {
+            let depth = camera.project(view.position(i).to_xyz()).map_or(f32::NAN, |p| p.depth);
+            self.order.push((depth, view.ids[i], i as u32));
+        }
+        self.order.sort_unstable_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
         let (d0, d1) = camera.depth_range();
-        let shade_per_depth = if self.three_d { self.depth_shading / (d1 - d0) } else { 0.0 };
+        let shade_per_depth = self.depth_shading / (d1 - d0);
         self.discs.clear();
         for &(depth, _, i) in &self.order {
             let i = i as usize;
@@ -294,28 +288,25 @@ impl Renderer {
         }
     }
 
-    /// In 2D every particle projects (no perspective) and ids are 0..n, each once: each disc is
-    /// written at its id's index straight from the particle's slot. False (and no discs) if a
-    /// particle does not project, for the general path.
-    fn discs_by_id<V: Vector>(&mut self, view: &ParticleView<'_, V>, camera: &Camera) -> bool {
-        let none = Disc { x: 0.0, y: 0.0, radius: 0.0, rgb: [0; 3], depth: 0.0, world_radius: 0.0 };
+    /// 2D: ids are 0..n, each once, so each disc is written at its id's index straight from the
+    /// particle's slot. (A 2D camera is orthographic: every particle projects; one that did not
+    /// would stay a disc at NaN, which is never drawn.)
+    fn discs_by_id<V: Vector>(&mut self, view: &ParticleView<'_, V>, camera: &Camera) {
+        let unseen = Disc { x: f32::NAN, y: f32::NAN, radius: 0.0, rgb: [0; 3], depth: 0.0, world_radius: 0.0 };
         self.discs.clear();
-        self.discs.resize(view.len(), none);
+        self.discs.resize(view.len(), unseen);
         for i in 0..view.len() {
-            let Some(p) = camera.project(view.position(i).to_xyz()) else {
-                self.discs.clear();
-                return false;
-            };
-            self.discs[view.ids[i] as usize] = Disc {
-                x: p.x,
-                y: p.y,
-                radius: self.radius * p.scale,
-                rgb: self.colours.colour(view, i),
-                depth: 0.0,
-                world_radius: self.radius,
-            };
+            if let Some(p) = camera.project(view.position(i).to_xyz()) {
+                self.discs[view.ids[i] as usize] = Disc {
+                    x: p.x,
+                    y: p.y,
+                    radius: self.radius * p.scale,
+                    rgb: self.colours.colour(view, i),
+                    depth: 0.0,
+                    world_radius: self.radius,
+                };
+            }
         }
-        true
     }
 
     /// Re-rasterises the outline when the view turned or a barrier fell since the last frame,

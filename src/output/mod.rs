@@ -280,7 +280,7 @@ impl Drop for OutputQueue {
 }
 
 /// Locks, ignoring poisoning: a panic elsewhere is reported by its own thread.
-fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+pub(crate) fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
     m.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
 }
 

@@ -18,6 +18,7 @@ use splat::{Disc, Style};
 use surface::SurfaceDrawer;
 
 use crate::output::gif::FrameColours;
+use crate::output::lock;
 use crate::scene::{Rgb, Scene, Shading, Surface};
 use crate::sim::{ParticleView, Vector};
 
@@ -69,7 +70,7 @@ impl Drop for Draft {
     /// Hands the discs' buffer back to the renderer: a new one per frame was faulted in by the
     /// step loop, a cost on the simulation's critical path.
     fn drop(&mut self) {
-        let mut spare = self.spare.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        let mut spare = lock(&self.spare);
         if spare.len() < SPARE_DISCS {
             spare.push(std::mem::take(&mut self.discs));
         }
@@ -236,7 +237,7 @@ impl Renderer {
             self.update_overlay(&camera, angle, colour, t);
         }
         if self.discs.capacity() == 0
-            && let Some(buffer) = self.spare_discs.lock().unwrap_or_else(std::sync::PoisonError::into_inner).pop()
+            && let Some(buffer) = lock(&self.spare_discs).pop()
         {
             self.discs = buffer;
         }

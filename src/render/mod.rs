@@ -11,7 +11,7 @@ use std::sync::{Arc, Mutex};
 
 use tiny_skia::{Paint, PathBuilder, Pixmap, Stroke, Transform};
 
-use camera::Camera;
+use camera::{Camera, Projected};
 use colour::ColourMap;
 pub use splat::Splatter;
 use splat::{Disc, Style};
@@ -278,14 +278,8 @@ impl Renderer {
                 let k = 1.0 - ((depth - d0) * shade_per_depth).clamp(0.0, 1.0);
                 rgb = rgb.map(|c| (f32::from(c) * k + 0.5) as u8);
             }
-            self.discs.push(Disc {
-                x: p.x,
-                y: p.y,
-                radius: self.radius * p.scale,
-                rgb,
-                depth,
-                world_radius: self.radius,
-            });
+            let disc = self.disc(&p, rgb, depth);
+            self.discs.push(disc);
         }
     }
 
@@ -298,16 +292,14 @@ impl Renderer {
         self.discs.resize(view.len(), unseen);
         for i in 0..view.len() {
             if let Some(p) = camera.project(view.position(i).to_xyz()) {
-                self.discs[view.ids[i] as usize] = Disc {
-                    x: p.x,
-                    y: p.y,
-                    radius: self.radius * p.scale,
-                    rgb: self.colours.colour(view, i),
-                    depth: 0.0,
-                    world_radius: self.radius,
-                };
+                self.discs[view.ids[i] as usize] = self.disc(&p, self.colours.colour(view, i), 0.0);
             }
         }
+    }
+
+    /// The disc of a projected particle.
+    fn disc(&self, p: &Projected, rgb: Rgb, depth: f32) -> Disc {
+        Disc { x: p.x, y: p.y, radius: self.radius * p.scale, rgb, depth, world_radius: self.radius }
     }
 
     /// Re-rasterises the outline when the view turned or a barrier fell since the last frame,

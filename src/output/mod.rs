@@ -332,7 +332,7 @@ fn schedule(shared: &Arc<Shared>) {
 fn write_job(w: &mut Writers, job: Job, buffer: Option<Vec<u8>>) -> Result<Next, OutputError> {
     let start = std::time::Instant::now();
     let next = match job {
-        Job::Draft(index, draft) => {
+        Job::Draft(index, mut draft) => {
             let image = draft.draw(&mut w.splatter, buffer);
             w.stats.draw_s += start.elapsed().as_secs_f64();
             Next::then(Job::Frame(index, image))

@@ -118,19 +118,34 @@ impl ColourMap {
     #[inline]
     pub fn colour<V: Vector>(&self, view: &ParticleView<'_, V>, i: usize) -> Rgb {
         match self {
-            ColourMap::Density { lo, inv_range, table } => {
-                let t = ((view.densities[i] - lo) * inv_range).clamp(0.0, 1.0);
-                // NaN clamps to NaN and casts to 0: a blown-up particle is drawn, not a panic.
-                table[(t * HUE_STEPS as f32 + 0.5) as i32 as usize]
-            }
             ColourMap::Velocity { inv_vmax } => {
                 let s = (view.velocity(i).length() * inv_vmax).clamp(0.0, 1.0);
                 let c = unit_to_u8(s);
                 [c, c, 255]
             }
+            _ => self.colour_of(view.densities[i], view.fluids[i], view.ids[i]),
+        }
+    }
+
+    /// Whether a particle's colour depends on nothing but its density, fluid and id (not on
+    /// its velocity), which can then be copied out of the simulation to colour it later.
+    pub(crate) fn reads_only_scalars(&self) -> bool {
+        !self.needs_velocity()
+    }
+
+    /// Colour of a particle of this density, fluid and id, for every map but velocity's.
+    #[inline]
+    pub(crate) fn colour_of(&self, density: f32, fluid: u16, id: u32) -> Rgb {
+        match self {
+            ColourMap::Density { lo, inv_range, table } => {
+                let t = ((density - lo) * inv_range).clamp(0.0, 1.0);
+                // NaN clamps to NaN and casts to 0: a blown-up particle is drawn, not a panic.
+                table[(t * HUE_STEPS as f32 + 0.5) as i32 as usize]
+            }
+            ColourMap::Velocity { .. } => unreachable!("velocity colours need the velocities"),
             ColourMap::Fixed(c) => *c,
-            ColourMap::PerFluid(c) => c[view.fluids[i] as usize],
-            ColourMap::PerParticle(c) => c[view.ids[i] as usize],
+            ColourMap::PerFluid(c) => c[fluid as usize],
+            ColourMap::PerParticle(c) => c[id as usize],
         }
     }
 }

@@ -60,36 +60,93 @@ pub struct Draft {
     height: u32,
     background: Rgb,
     outline: Arc<Vec<(u32, [u8; 4])>>,
-    discs: Vec<Disc>,
+    buffers: Buffers,
+    /// In 2D with colours of scalars, the discs are made when drawn, from `buffers.copied`
+    /// (through this camera and map), so the step loop only copies five arrays.
+    make: Option<(Camera, Arc<ColourMap>, f32)>,
     style: Style,
-    /// Where the discs' buffer goes back to when the draft is done with.
-    spare: Arc<Mutex<Vec<Vec<Disc>>>>,
+    /// Where the buffers go back to when the draft is done with.
+    spare: Arc<Mutex<Vec<Buffers>>>,
+}
+
+/// A draft's discs, and the particles it copied to make them from.
+#[derive(Debug, Default)]
+struct Buffers {
+    discs: Vec<Disc>,
+    copied: Copied,
+}
+
+/// What a 2D disc is made of, copied from the simulation in slot order.
+#[derive(Debug, Default)]
+struct Copied {
+    x: Vec<f32>,
+    y: Vec<f32>,
+    densities: Vec<f32>,
+    fluids: Vec<u16>,
+    ids: Vec<u32>,
 }
 
 impl Drop for Draft {
-    /// Hands the discs' buffer back to the renderer: a new one per frame was faulted in by the
-    /// step loop, a cost on the simulation's critical path.
+    /// Hands the buffers back to the renderer: new ones per frame were faulted in by the step
+    /// loop, a cost on the simulation's critical path.
     fn drop(&mut self) {
         let mut spare = lock(&self.spare);
-        if spare.len() < SPARE_DISCS {
-            spare.push(std::mem::take(&mut self.discs));
+        if spare.len() < SPARE_BUFFERS {
+            spare.push(std::mem::take(&mut self.buffers));
         }
     }
 }
 
-/// Disc buffers kept for reuse: more than the drafts the output queue holds at once.
-const SPARE_DISCS: usize = 4;
+/// Draft buffers kept for reuse: more than the drafts the output queue holds at once.
+const SPARE_BUFFERS: usize = 4;
 
 impl Draft {
     /// Paints the frame into `buffer` if it has the right size (a recycled frame), else into a
     /// new one; `splatter` holds the binning buffers between frames.
-    pub fn draw(&self, splatter: &mut Splatter, buffer: Option<Vec<u8>>) -> Image {
+    pub fn draw(&mut self, splatter: &mut Splatter, buffer: Option<Vec<u8>>) -> Image {
         let (w, h) = (self.width as usize, self.height as usize);
         let mut rgb = buffer.filter(|b| b.len() == w * h * 3).unwrap_or_else(|| vec![0; w * h * 3]);
+        if let Some((camera, colours, radius)) = &self.make {
+            let c = &self.buffers.copied;
+            discs_by_id(
+                &mut self.buffers.discs,
+                &c.ids,
+                camera,
+                *radius,
+                |i| [c.x[i], c.y[i], 0.0],
+                |i| colours.colour_of(c.densities[i], c.fluids[i], c.ids[i]),
+            );
+        }
         fill(&mut rgb, w, self.background);
         composite(&mut rgb, &self.outline);
-        splatter.paint(&mut rgb, w, h, &self.discs, self.style);
+        splatter.paint(&mut rgb, w, h, &self.buffers.discs, self.style);
         Image { width: self.width, height: self.height, rgb }
+    }
+}
+
+/// The disc of a projected particle of world radius `radius`.
+fn disc(p: &Projected, rgb: Rgb, depth: f32, radius: f32) -> Disc {
+    Disc { x: p.x, y: p.y, radius: radius * p.scale, rgb, depth, world_radius: radius }
+}
+
+/// 2D discs: ids are 0..n, each once, so each disc is written at its id's index straight from
+/// the particle's slot (`position` and `colour` of slot `i`). A 2D camera is orthographic:
+/// every particle projects; one that did not would stay a disc at NaN, which is never drawn.
+fn discs_by_id(
+    discs: &mut Vec<Disc>,
+    ids: &[u32],
+    camera: &Camera,
+    radius: f32,
+    position: impl Fn(usize) -> [f32; 3],
+    colour: impl Fn(usize) -> Rgb,
+) {
+    let unseen = Disc { x: f32::NAN, y: f32::NAN, radius: 0.0, rgb: [0; 3], depth: 0.0, world_radius: 0.0 };
+    discs.clear();
+    discs.resize(ids.len(), unseen);
+    for (i, &id) in ids.iter().enumerate() {
+        if let Some(p) = camera.project(position(i)) {
+            discs[id as usize] = disc(&p, colour(i), 0.0, radius);
+        }
     }
 }
 
@@ -108,7 +165,7 @@ fn composite(rgb: &mut [u8], pixels: &[(u32, [u8; 4])]) {
 #[derive(Debug)]
 pub struct Renderer {
     camera: Camera,
-    colours: ColourMap,
+    colours: Arc<ColourMap>,
     width: u32,
     height: u32,
     background: Rgb,
@@ -126,7 +183,7 @@ pub struct Renderer {
     draw_particles: bool,
     overlay: Overlay,
     discs: Vec<Disc>,
-    spare_discs: Arc<Mutex<Vec<Vec<Disc>>>>,
+    spare: Arc<Mutex<Vec<Buffers>>>,
     order: Vec<(f32, u32, u32)>,
 }
 
@@ -136,7 +193,7 @@ impl Renderer {
         let camera = Camera::new(scene);
         Self {
             camera: camera.clone(),
-            colours: ColourMap::new(scene),
+            colours: Arc::new(ColourMap::new(scene)),
             width: r.width,
             height: r.height,
             background: r.background,
@@ -164,7 +221,7 @@ impl Renderer {
             draw_particles: r.particles,
             overlay: Overlay::default(),
             discs: Vec::new(),
-            spare_discs: Arc::default(),
+            spare: Arc::default(),
             order: Vec::new(),
         }
     }
@@ -199,7 +256,7 @@ impl Renderer {
     /// Draws the particles of `view` at simulated time `t`, into `buffer` if one is given (a
     /// recycled frame of the same size saves allocating and faulting in a new one).
     pub fn render<V: Vector>(&mut self, view: &ParticleView<'_, V>, t: f64, buffer: Option<Vec<u8>>) -> Image {
-        if let Some(draft) = self.prepare(view, t) {
+        if let Some(mut draft) = self.prepare(view, t) {
             let mut splatter = std::mem::take(&mut self.splatter);
             let image = draft.draw(&mut splatter, buffer);
             self.splatter = splatter;
@@ -236,20 +293,37 @@ impl Renderer {
         if let Some(colour) = self.outline {
             self.update_overlay(&camera, angle, colour, t);
         }
-        if self.discs.capacity() == 0
-            && let Some(buffer) = lock(&self.spare_discs).pop()
-        {
-            self.discs = buffer;
-        }
-        self.make_discs(view, &camera);
+        let mut buffers = lock(&self.spare).pop().unwrap_or_default();
+        let make = if !self.three_d && self.colours.reads_only_scalars() {
+            // Five copies here; the discs are made by the output queue.
+            let c = &mut buffers.copied;
+            let copy = |to: &mut Vec<f32>, from: &[f32]| {
+                to.clear();
+                to.extend_from_slice(from);
+            };
+            copy(&mut c.x, view.coordinates(0));
+            copy(&mut c.y, view.coordinates(1));
+            copy(&mut c.densities, view.densities);
+            c.fluids.clear();
+            c.fluids.extend_from_slice(view.fluids);
+            c.ids.clear();
+            c.ids.extend_from_slice(view.ids);
+            Some((camera, Arc::clone(&self.colours), self.radius))
+        } else {
+            std::mem::swap(&mut self.discs, &mut buffers.discs);
+            self.make_discs(view, &camera);
+            std::mem::swap(&mut self.discs, &mut buffers.discs);
+            None
+        };
         Some(Draft {
             width: self.width,
             height: self.height,
             background: self.background,
             outline: Arc::clone(&self.overlay.pixels),
-            discs: std::mem::take(&mut self.discs),
+            buffers,
+            make,
             style: self.style,
-            spare: Arc::clone(&self.spare_discs),
+            spare: Arc::clone(&self.spare),
         })
     }
 
@@ -258,7 +332,15 @@ impl Renderer {
     /// the same sequence.
     fn make_discs<V: Vector>(&mut self, view: &ParticleView<'_, V>, camera: &Camera) {
         if !self.three_d {
-            self.discs_by_id(view, camera);
+            let colours = &self.colours;
+            discs_by_id(
+                &mut self.discs,
+                view.ids,
+                camera,
+                self.radius,
+                |i| view.position(i).to_xyz(),
+                |i| colours.colour(view, i),
+            );
             return;
         }
         self.order.clear();
@@ -283,23 +365,9 @@ impl Renderer {
         }
     }
 
-    /// 2D: ids are 0..n, each once, so each disc is written at its id's index straight from the
-    /// particle's slot. (A 2D camera is orthographic: every particle projects; one that did not
-    /// would stay a disc at NaN, which is never drawn.)
-    fn discs_by_id<V: Vector>(&mut self, view: &ParticleView<'_, V>, camera: &Camera) {
-        let unseen = Disc { x: f32::NAN, y: f32::NAN, radius: 0.0, rgb: [0; 3], depth: 0.0, world_radius: 0.0 };
-        self.discs.clear();
-        self.discs.resize(view.len(), unseen);
-        for i in 0..view.len() {
-            if let Some(p) = camera.project(view.position(i).to_xyz()) {
-                self.discs[view.ids[i] as usize] = self.disc(&p, self.colours.colour(view, i), 0.0);
-            }
-        }
-    }
-
     /// The disc of a projected particle.
     fn disc(&self, p: &Projected, rgb: Rgb, depth: f32) -> Disc {
-        Disc { x: p.x, y: p.y, radius: self.radius * p.scale, rgb, depth, world_radius: self.radius }
+        disc(p, rgb, depth, self.radius)
     }
 
     /// Re-rasterises the outline when the view turned or a barrier fell since the last frame,

@@ -331,6 +331,10 @@ impl<V: Vector> ParticleView<'_, V> {
     pub fn position(&self, i: usize) -> V {
         gather(&self.x, i)
     }
+    /// Coordinate `d` (0: x, 1: y, 2: z) of every particle, in slot order.
+    pub fn coordinates(&self, d: usize) -> &[f32] {
+        self.x[d]
+    }
     /// Velocity at the current time: the mean of the two half-step velocities around it.
     #[inline]
     pub fn velocity(&self, i: usize) -> V {

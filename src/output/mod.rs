@@ -5,6 +5,7 @@
 
 mod atomic;
 pub mod csv;
+mod deflate;
 pub mod gif;
 mod lzw;
 pub mod png;
@@ -170,6 +171,7 @@ struct Queue {
 struct Writers {
     plan: OutputPlan,
     gif: Option<gif::GifWriter>,
+    png: png::PngWriter,
     splatter: Splatter,
     stats: OutputStats,
 }
@@ -201,7 +203,13 @@ impl OutputQueue {
             Some(path) => Some(gif::GifWriter::create(path, size.0, size.1, fps, colours)?),
             None => None,
         };
-        let writers = Writers { plan, gif, splatter: Splatter::default(), stats: OutputStats::default() };
+        let writers = Writers {
+            plan,
+            gif,
+            png: png::PngWriter::default(),
+            splatter: Splatter::default(),
+            stats: OutputStats::default(),
+        };
         Ok(Self { shared: Arc::new(Shared { queue: Mutex::default(), writers: Mutex::new(writers) }) })
     }
 
@@ -339,7 +347,7 @@ fn write_job(w: &mut Writers, job: Job, buffer: Option<Vec<u8>>) -> Result<Next,
         }
         Job::Frame(index, image) => {
             if let Some(dir) = &w.plan.png_dir {
-                png::write(&dir.join(frame_name(index, "png")), &image)?;
+                w.png.write(&dir.join(frame_name(index, "png")), &image)?;
                 w.stats.pngs += 1;
                 w.stats.png_s += start.elapsed().as_secs_f64();
             }

@@ -60,7 +60,10 @@ pub fn speed(opts: &SpeedOptions) -> Result<String> {
     std::fs::create_dir_all(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
     let mut rows = Vec::new();
     let mut speedups = Vec::new();
-    let mut frame_cost: Vec<(&str, Option<Run>, Option<Run>)> = Vec::new();
+    // Per scene: the median run and every run's wall time (in round order), with frames and
+    // without.
+    type Runs = Option<(Run, Vec<f64>)>;
+    let mut frame_cost: Vec<(&str, Runs, Runs)> = Vec::new();
     // Rounds over every configuration, so the runs compared in a ratio (frames against none,
     // one thread against two) are side by side in time on a machine whose speed drifts.
     let configs: Vec<(usize, u16)> =
@@ -75,12 +78,14 @@ pub fn speed(opts: &SpeedOptions) -> Result<String> {
     }
     let mut all = all.into_iter();
     for case in CASES {
-        let mut per_thread = Vec::new();
+        let mut per_thread: Vec<(u16, Vec<f64>)> = Vec::new();
         for &threads in case.threads {
-            let mut runs = all.next().expect("one list of runs per configuration");
-            runs.sort_by(|a, b| a.wall_s.total_cmp(&b.wall_s));
-            let median = runs[runs.len() / 2].clone();
-            per_thread.push((threads, median.clone()));
+            let runs = all.next().expect("one list of runs per configuration");
+            let walls: Vec<f64> = runs.iter().map(|r| r.wall_s).collect();
+            let mut sorted = runs.clone();
+            sorted.sort_by(|a, b| a.wall_s.total_cmp(&b.wall_s));
+            let median = sorted[sorted.len() / 2].clone();
+            per_thread.push((threads, walls.clone()));
             let no_frames = case.extra.contains(&"--no-frames");
             let label = if case.extra == WITH_FRAMES {
                 format!("{} (PNG + GIF)", case.scene)
@@ -96,14 +101,15 @@ pub fn speed(opts: &SpeedOptions) -> Result<String> {
                 }
                 let entry = frame_cost.iter_mut().find(|e| e.0 == case.scene).expect("pushed above");
                 if no_frames {
-                    entry.2 = Some(median.clone());
+                    entry.2 = Some((median.clone(), walls));
                 } else {
-                    entry.1 = Some(median.clone());
+                    entry.1 = Some((median.clone(), walls));
                 }
             }
         }
         if let [(1, one), (2, two), ..] = per_thread.as_slice() {
-            speedups.push(format!("| {} | {:.2}× |", case.scene, one.wall_s / two.wall_s));
+            let ratios: Vec<f64> = one.iter().zip(two).map(|(a, b)| a / b).collect();
+            speedups.push(format!("| {} | {:.2}× |", case.scene, median_of(ratios)));
         }
     }
     let _ = std::fs::remove_dir_all(&tmp);
@@ -128,12 +134,13 @@ pub fn speed(opts: &SpeedOptions) -> Result<String> {
     if !frame_cost.is_empty() {
         out.push_str("\n| scene | wall with PNG + GIF | wall, no frames | frames' share of the wall time | render: prepare (step loop) + draw (pool jobs) | PNG | GIF |\n|---|---|---|---|---|---|---|\n");
         for (scene, with, without) in &frame_cost {
-            if let (Some(w), Some(n)) = (with, without) {
+            if let (Some((w, with_walls)), Some((n, without_walls))) = (with, without) {
+                let ratios: Vec<f64> = without_walls.iter().zip(with_walls).map(|(n, w)| n / w).collect();
                 out.push_str(&format!(
                     "| {scene} | {:.2} s | {:.2} s | {:.0} % | {:.2} s + {:.2} s | {:.2} s | {:.2} s |\n",
                     w.wall_s,
                     n.wall_s,
-                    100.0 * (1.0 - n.wall_s / w.wall_s),
+                    100.0 * (1.0 - median_of(ratios)),
                     w.f("render_s"),
                     w.f("draw_s"),
                     w.f("png_s"),
@@ -154,9 +161,17 @@ pub fn speed(opts: &SpeedOptions) -> Result<String> {
          neighbour pair (r < h), all threads together. Shares: of the process wall time; render is the \
          step loop's part (making discs), encode the output jobs in the same thread pool (drawing, \
          PNG, GIF). Peak RSS: the process's VmHWM. Frames' share: \
-         1 − (wall without frames) / (wall with them): the wall time rendering and encoding add.\n",
+         1 − (wall without frames) / (wall with them), the wall time rendering and encoding add; \
+         it and the speed-ups are medians of the ratios within each round, so a drift of the \
+         machine's speed between rounds cancels.\n",
     );
     Ok(out)
+}
+
+/// The median of `v` (the upper one of an even count), which must not be empty.
+fn median_of(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
 }
 
 fn run_case(exe: &Path, tmp: &Path, case: &Case, threads: u16, quick: bool) -> Result<Run> {

@@ -23,7 +23,7 @@ const CL_ORDER: [usize; 19] = [16, 17, 18, 0, 8, 7, 9, 6, 10, 5, 11, 4, 12, 3, 1
 /// A zero run shorter than this is coded as literal zeros.
 const MIN_RUN: u32 = 5;
 
-/// Each length 3–258 as a token: symbol, extra bits, extra value (see [`ZeroRunDeflate`]).
+/// Each length 3–258 as `symbol | extra_bits << 9 | extra_value << 14`.
 const LENGTH_TOKENS: [u32; 259] = {
     let mut t = [0u32; 259];
     let mut code = 0;

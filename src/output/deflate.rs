@@ -9,6 +9,8 @@
 //! [`LITERAL_LENGTHS`]); codes built per frame made files 3-10 % smaller but took a second
 //! pass, which cost more than the whole single-pass encoding.
 
+use std::sync::OnceLock;
+
 use simd_adler32::Adler32;
 
 /// Literals 0–255, end of block, and the length codes 257–285.
@@ -115,34 +117,9 @@ impl ZeroRunDeflate {
     pub fn start(&mut self) {
         (self.pos, self.acc, self.bits, self.zeros) = (0, 0, 0, 0);
         self.adler = Adler32::new();
-        // Two distance codes of one bit (only distance 1 is used): a complete code.
-        let dist_lengths = [1u8, 1];
-        let hlit = LITERAL_LENGTHS.iter().rposition(|&l| l > 0).map_or(257, |k| (k + 1).max(257));
-        let mut all: Vec<u8> = LITERAL_LENGTHS[..hlit].to_vec();
-        all.extend_from_slice(&dist_lengths);
-        let cl_tokens = run_length_code_lengths(&all);
-        let mut cl_counts = [0u32; 19];
-        for &(sym, _, _) in &cl_tokens {
-            cl_counts[usize::from(sym)] += 1;
-        }
-        let cl_lengths = huffman_lengths(&cl_counts, 7);
-        let cl_codes = canonical_codes(&cl_lengths);
-        let hclen = CL_ORDER.iter().rposition(|&s| cl_lengths[s] > 0).map_or(4, |k| (k + 1).max(4));
         self.code(1024, |c| {
-            c.put(0x78, 8);
-            c.put(0x01, 8);
-            c.put(1, 1); // final block
-            c.put(2, 2); // dynamic Huffman codes
-            c.put((hlit - 257) as u64, 5);
-            c.put((dist_lengths.len() - 1) as u64, 5);
-            c.put((hclen - 4) as u64, 4);
-            for &s in &CL_ORDER[..hclen] {
-                c.put(u64::from(cl_lengths[s]), 3);
-            }
-            for &(sym, bits, value) in &cl_tokens {
-                let s = usize::from(sym);
-                c.put(u64::from(cl_codes[s]), u32::from(cl_lengths[s]));
-                c.put(u64::from(value), u32::from(bits));
+            for &(value, width) in header() {
+                c.put(value, width);
             }
         });
     }
@@ -216,6 +193,44 @@ impl ZeroRunDeflate {
         f(&mut c);
         (self.pos, self.acc, self.bits, self.zeros) = (c.pos, c.acc, c.bits, c.zeros);
     }
+}
+
+/// The bits every stream begins with, as `(value, width)` writes: the zlib header, and the
+/// block's header with the code lengths of [`LITERAL_LENGTHS`] (the same for every stream, so
+/// made once).
+fn header() -> &'static [(u64, u32)] {
+    static HEADER: OnceLock<Vec<(u64, u32)>> = OnceLock::new();
+    HEADER.get_or_init(|| {
+        // Two distance codes of one bit (only distance 1 is used): a complete code.
+        let dist_lengths = [1u8, 1];
+        let hlit = LITERAL_LENGTHS.iter().rposition(|&l| l > 0).map_or(257, |k| (k + 1).max(257));
+        let mut all: Vec<u8> = LITERAL_LENGTHS[..hlit].to_vec();
+        all.extend_from_slice(&dist_lengths);
+        let cl_tokens = run_length_code_lengths(&all);
+        let mut cl_counts = [0u32; 19];
+        for &(sym, _, _) in &cl_tokens {
+            cl_counts[usize::from(sym)] += 1;
+        }
+        let cl_lengths = huffman_lengths(&cl_counts, 7);
+        let cl_codes = canonical_codes(&cl_lengths);
+        let hclen = CL_ORDER.iter().rposition(|&s| cl_lengths[s] > 0).map_or(4, |k| (k + 1).max(4));
+        let mut bits = vec![
+            (0x78, 8),
+            (0x01, 8),
+            (1, 1), // final block
+            (2, 2), // dynamic Huffman codes
+            ((hlit - 257) as u64, 5),
+            ((dist_lengths.len() - 1) as u64, 5),
+            ((hclen - 4) as u64, 4),
+        ];
+        bits.extend(CL_ORDER[..hclen].iter().map(|&s| (u64::from(cl_lengths[s]), 3)));
+        for &(sym, extra_bits, value) in &cl_tokens {
+            let s = usize::from(sym);
+            bits.push((u64::from(cl_codes[s]), u32::from(cl_lengths[s])));
+            bits.push((u64::from(value), u32::from(extra_bits)));
+        }
+        bits
+    })
 }
 
 /// The coding state of [`ZeroRunDeflate`] while it codes.
@@ -583,15 +598,9 @@ mod tests {
 
     #[test]
     fn streams_inflate_to_their_bytes() {
-        let mut state = 7u32;
-        let mut noise = move || {
-            state ^= state << 13;
-            state ^= state >> 17;
-            state ^= state << 5;
-            state
-        };
+        let mut noise = crate::output::test_noise(7);
         let random: Vec<u8> = (0..20_000).map(|_| noise() as u8).collect();
-        let sparse: Vec<u8> = (0..20_000).map(|_| if noise() % 9 == 0 { noise() as u8 } else { 0 }).collect();
+        let sparse: Vec<u8> = (0..20_000).map(|_| if noise().is_multiple_of(9) { noise() as u8 } else { 0 }).collect();
         // Zero runs of every length near the 258-byte piece size and the literal threshold.
         let mut runs = Vec::new();
         for n in (0..12).chain(250..270).chain(510..530) {

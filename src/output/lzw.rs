@@ -220,17 +220,11 @@ mod tests {
     fn decodes_to_the_input() {
         // Runs (long strings, many table resets), noise (a quickly full table) and short inputs,
         // crossing every code-width change.
-        let mut state = 1u32;
-        let mut noise = || {
-            state ^= state << 13;
-            state ^= state >> 17;
-            state ^= state << 5;
-            state
-        };
+        let mut noise = crate::output::test_noise(1);
         let runs: Vec<u8> = (0..60_000).map(|i| ((i / 97) % 5) as u8 * 40).collect();
         let random: Vec<u8> = (0..60_000).map(|_| noise() as u8).collect();
         let mixed: Vec<u8> =
-            (0..65_000).map(|i| if noise() % 8 == 0 { noise() as u8 } else { (i / 300) as u8 }).collect();
+            (0..65_000).map(|i| if noise().is_multiple_of(8) { noise() as u8 } else { (i / 300) as u8 }).collect();
         for data in [&runs, &random, &mixed] {
             assert_eq!(&round_trip(data), data);
             // No larger than the `gif` crate's own encoder makes it (that encoder now and then

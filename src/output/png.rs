@@ -58,11 +58,11 @@ impl PngWriter {
         filtered.resize(stride + 1, 0);
         filtered[0] = SUB;
         for row in image.rgb.chunks_exact(stride.max(1)).take(rows) {
-            if row.len() <= 3 || row[3..] == row[..stride - 3] {
+            // Rows are 3 bytes or more here.
+            if row[3..] == row[..stride - 3] {
                 // One colour: the filtered row is its first pixel and zeros.
-                self.deflate.bytes(&[SUB]);
-                self.deflate.bytes(&row[..3.min(row.len())]);
-                self.deflate.zeros(stride.saturating_sub(3) as u64);
+                self.deflate.bytes(&[SUB, row[0], row[1], row[2]]);
+                self.deflate.zeros((stride - 3) as u64);
                 continue;
             }
             filtered[1..4].copy_from_slice(&row[..3]);
@@ -124,13 +124,7 @@ mod tests {
 
     #[test]
     fn frames_decode_to_their_pixels() {
-        let mut state = 11u32;
-        let mut noise = move || {
-            state ^= state << 13;
-            state ^= state >> 17;
-            state ^= state << 5;
-            state
-        };
+        let mut noise = crate::output::test_noise(11);
         let image = |w: u32, h: u32, pixel: &mut dyn FnMut(u32, u32) -> [u8; 3]| Image {
             width: w,
             height: h,

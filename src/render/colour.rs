@@ -127,13 +127,8 @@ impl ColourMap {
         }
     }
 
-    /// Whether a particle's colour depends on nothing but its density, fluid and id (not on
-    /// its velocity), which can then be copied out of the simulation to colour it later.
-    pub(crate) fn reads_only_scalars(&self) -> bool {
-        !self.needs_velocity()
-    }
-
-    /// Colour of a particle of this density, fluid and id, for every map but velocity's.
+    /// Colour of a particle of this density, fluid and id, for every map but velocity's (callers
+    /// check [`Self::needs_velocity`]).
     #[inline]
     pub(crate) fn colour_of(&self, density: f32, fluid: u16, id: u32) -> Rgb {
         match self {

@@ -86,6 +86,21 @@ struct Copied {
     ids: Vec<u32>,
 }
 
+impl Copied {
+    /// The view's positions, densities, fluids and ids, into the buffers kept from before.
+    fn refill<V: Vector>(&mut self, view: &ParticleView<'_, V>) {
+        fn refill<T: Copy>(to: &mut Vec<T>, from: &[T]) {
+            to.clear();
+            to.extend_from_slice(from);
+        }
+        refill(&mut self.x, view.coordinates(0));
+        refill(&mut self.y, view.coordinates(1));
+        refill(&mut self.densities, view.densities);
+        refill(&mut self.fluids, view.fluids);
+        refill(&mut self.ids, view.ids);
+    }
+}
+
 impl Drop for Draft {
     /// Hands the buffers back to the renderer: new ones per frame were faulted in by the step
     /// loop, a cost on the simulation's critical path.
@@ -294,20 +309,10 @@ impl Renderer {
             self.update_overlay(&camera, angle, colour, t);
         }
         let mut buffers = lock(&self.spare).pop().unwrap_or_default();
-        let make = if !self.three_d && self.colours.reads_only_scalars() {
-            // Five copies here; the discs are made by the output queue.
-            let c = &mut buffers.copied;
-            let copy = |to: &mut Vec<f32>, from: &[f32]| {
-                to.clear();
-                to.extend_from_slice(from);
-            };
-            copy(&mut c.x, view.coordinates(0));
-            copy(&mut c.y, view.coordinates(1));
-            copy(&mut c.densities, view.densities);
-            c.fluids.clear();
-            c.fluids.extend_from_slice(view.fluids);
-            c.ids.clear();
-            c.ids.extend_from_slice(view.ids);
+        // A 2D colour of density, fluid or id (not of velocity) needs only copies here; the
+        // output queue makes the discs.
+        let make = if !self.three_d && !self.colours.needs_velocity() {
+            buffers.copied.refill(view);
             Some((camera, Arc::clone(&self.colours), self.radius))
         } else {
             std::mem::swap(&mut self.discs, &mut buffers.discs);
@@ -360,14 +365,8 @@ impl Renderer {
                 let k = 1.0 - ((depth - d0) * shade_per_depth).clamp(0.0, 1.0);
                 rgb = rgb.map(|c| (f32::from(c) * k + 0.5) as u8);
             }
-            let disc = self.disc(&p, rgb, depth);
-            self.discs.push(disc);
+            self.discs.push(disc(&p, rgb, depth, self.radius));
         }
-    }
-
-    /// The disc of a projected particle.
-    fn disc(&self, p: &Projected, rgb: Rgb, depth: f32) -> Disc {
-        disc(p, rgb, depth, self.radius)
     }
 
     /// Re-rasterises the outline when the view turned or a barrier fell since the last frame,

@@ -21,6 +21,11 @@ pub fn pad_for_lanes(v: &mut Vec<f32>, n: usize) {
 pub unsafe trait Lanes: Copy + Send + Sync {
     type F: Copy;
     type M: Copy;
+    /// How many particles of one cell the density and the force loops take at once, in 2D and
+    /// in 3D: they share each candidate load, and take as many as the backend's registers
+    /// hold without spilling (measured on the 100k blocks). Never changes a bit.
+    const DENSITY_GROUP: [usize; 2];
+    const FORCE_GROUP: [usize; 2];
     fn splat(self, x: f32) -> Self::F;
     /// Sixteen values from `s[at..at + 16]`.
     ///
@@ -75,6 +80,9 @@ fn zip(a: [f32; LANES], b: [f32; LANES], f: impl Fn(f32, f32) -> f32) -> [f32; L
 unsafe impl Lanes for Portable {
     type F = [f32; LANES];
     type M = [bool; LANES];
+    // As AVX2: sixteen lanes take several vector registers on any CPU.
+    const DENSITY_GROUP: [usize; 2] = [2, 1];
+    const FORCE_GROUP: [usize; 2] = [2, 2];
     #[inline(always)]
     fn splat(self, x: f32) -> Self::F {
         [x; LANES]
@@ -170,6 +178,10 @@ mod x86 {
     unsafe impl Lanes for Avx512 {
         type F = __m512;
         type M = __mmask16;
+        // 32 zmm registers: four particles, but two in the 3D force pass, whose accumulators
+        // spill beyond that.
+        const DENSITY_GROUP: [usize; 2] = [4, 4];
+        const FORCE_GROUP: [usize; 2] = [4, 2];
         #[inline(always)]
         fn splat(self, x: f32) -> Self::F {
             unsafe { _mm512_set1_ps(x) }
@@ -258,6 +270,11 @@ mod x86 {
     unsafe impl Lanes for Avx2 {
         type F = Pair;
         type M = Pair;
+        // 16 ymm registers, two per value: groups of four spilled to the stack (on Zen 3, 2D
+        // density 2.46 -> 2.02 ms and forces 5.34 -> 4.60 ms a step with groups of two; 3D
+        // density 12.2 -> 9.3 ms with one).
+        const DENSITY_GROUP: [usize; 2] = [2, 1];
+        const FORCE_GROUP: [usize; 2] = [2, 2];
         #[inline(always)]
         fn splat(self, x: f32) -> Self::F {
             unsafe { Pair(_mm256_set1_ps(x), _mm256_set1_ps(x)) }

@@ -261,13 +261,13 @@ impl<V: Vector> Kernel for ForceJob<'_, '_, V> {
     }
 }
 
-/// How many particles of one cell the lane loops take at once: they share every candidate load.
-/// Each particle's sums run in the same order either way, so this never changes a bit. Measured
-/// on the 100k blocks (AVX-512): four pay everywhere but in the 3D force pass, whose
-/// accumulators spill beyond two.
-const DENSITY_GROUP: usize = 4;
-const fn force_group_of<V: Vector>() -> usize {
-    if V::DIM == 2 { 4 } else { 2 }
+/// How many particles of one cell the lane loops take at once ([`Lanes::DENSITY_GROUP`]): they
+/// share every candidate load. Each particle's sums run in the same order either way.
+const fn density_group_of<V: Vector, L: Lanes>() -> usize {
+    L::DENSITY_GROUP[V::DIM - 2]
+}
+const fn force_group_of<V: Vector, L: Lanes>() -> usize {
+    L::FORCE_GROUP[V::DIM - 2]
 }
 
 /// Each particle's pressure, volume, pressure × volume and viscosity × volume from its density
@@ -296,10 +296,10 @@ fn density_chunk<V: Vector, L: Lanes>(s: L, ctx: &DensityCtx<'_>, grid: &Grid<V>
             cell = grid.cell_of(i);
             grid.candidate_ranges_into(i, &mut ranges);
         }
-        if DENSITY_GROUP >= 4 && o + 3 < out.len() && grid.cell_of(i + 3) == cell {
+        if density_group_of::<V, L>() >= 4 && o + 3 < out.len() && grid.cell_of(i + 3) == cell {
             out[o..o + 4].copy_from_slice(&density_group::<V, L, 4>(s, ctx, &ranges, i));
             o += 4;
-        } else if DENSITY_GROUP >= 2 && o + 1 < out.len() && grid.cell_of(i + 1) == cell {
+        } else if density_group_of::<V, L>() >= 2 && o + 1 < out.len() && grid.cell_of(i + 1) == cell {
             let [a, b] = density_group::<V, L, 2>(s, ctx, &ranges, i);
             out[o] = a;
             out[o + 1] = b;
@@ -381,7 +381,7 @@ fn force_chunk<V: Vector, L: Lanes>(
             cell = grid.cell_of(i);
             grid.candidate_ranges_into(i, &mut ranges);
         }
-        if force_group_of::<V>() >= 4 && o + 3 < len && grid.cell_of(i + 3) == cell {
+        if force_group_of::<V, L>() >= 4 && o + 3 < len && grid.cell_of(i + 3) == cell {
             let a = force_group::<V, L, 4>(s, ctx, &ranges, i);
             for k in 0..4 {
                 for d in 0..V::DIM {
@@ -389,7 +389,7 @@ fn force_chunk<V: Vector, L: Lanes>(
                 }
             }
             o += 4;
-        } else if force_group_of::<V>() >= 2 && o + 1 < len && grid.cell_of(i + 1) == cell {
+        } else if force_group_of::<V, L>() >= 2 && o + 1 < len && grid.cell_of(i + 1) == cell {
             let a = force_group::<V, L, 2>(s, ctx, &ranges, i);
             for k in 0..2 {
                 for d in 0..V::DIM {

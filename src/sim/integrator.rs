@@ -41,6 +41,10 @@ pub enum Scheme {
     Euler,
 }
 
+/// Particles the integrator moves at once: its loops run over fixed-size arrays, so the
+/// compiler vectorises the drift and the checks.
+const BLOCK: usize = 64;
+
 /// Moves the `n` (≥ 1) particles whose components are in `x`, `v` and `a` by `dt`, then applies
 /// the walls. A particle faster than `speed_limit` counts as a blow-up.
 #[allow(clippy::too_many_arguments)]
@@ -56,63 +60,184 @@ pub fn advance<V: Vector>(
 ) -> StepReport<V> {
     let limit2 = speed_limit * speed_limit;
     let chunk = chunk_for(n);
+    let empty = || StepReport {
+        blowup: None,
+        bounds: (V::splat_xyz(f32::INFINITY), V::splat_xyz(f32::NEG_INFINITY)),
+        max_speed2: 0.0,
+    };
     (0..n.div_ceil(chunk))
         .into_par_iter()
         .map(|c| {
             let range = c * chunk..((c + 1) * chunk).min(n);
             // SAFETY: every task takes its own chunk of indices, so the ranges are disjoint.
-            let xs: [&mut [f32]; 3] =
+            let mut xs: [&mut [f32]; 3] =
                 std::array::from_fn(|d| if d < V::DIM { unsafe { x[d].range(range.clone()) } } else { &mut [] });
-            let vs: [&mut [f32]; 3] =
+            let mut vs: [&mut [f32]; 3] =
                 std::array::from_fn(|d| if d < V::DIM { unsafe { v[d].range(range.clone()) } } else { &mut [] });
-            let mut bad = None;
-            let mut lo = V::splat_xyz(f32::INFINITY);
-            let mut hi = V::splat_xyz(f32::NEG_INFINITY);
-            let mut max_speed2 = 0.0f32;
-            for (o, i) in range.enumerate() {
-                let mut p = [0.0f32; 3];
-                let mut u = [0.0f32; 3];
-                let mut acc = [0.0f32; 3];
-                for d in 0..V::DIM {
-                    p[d] = xs[d][o];
-                    u[d] = vs[d][o];
-                    acc[d] = a[d][i];
+            let mut report = empty();
+            for start in (0..range.len()).step_by(BLOCK) {
+                let end = (start + BLOCK).min(range.len());
+                let block = Block::<V> {
+                    x: xs.each_mut().map(|s| s.get_mut(start..end).unwrap_or_default()),
+                    v: vs.each_mut().map(|s| s.get_mut(start..end).unwrap_or_default()),
+                    a: a.map(|s| s.get(range.start + start..range.start + end).unwrap_or_default()),
+                    first: range.start + start,
+                    _dim: std::marker::PhantomData,
+                };
+                block.advance(dt, scheme, walls, limit2, &mut report);
+            }
+            report
+        })
+        .reduce(empty, |a, b| StepReport {
+            blowup: a.blowup.or(b.blowup),
+            bounds: (a.bounds.0.min_by_axis(b.bounds.0), a.bounds.1.max_by_axis(b.bounds.1)),
+            max_speed2: a.max_speed2.max(b.max_speed2),
+        })
+}
+
+/// Up to `BLOCK` consecutive particles of one task.
+struct Block<'a, V> {
+    x: [&'a mut [f32]; 3],
+    v: [&'a mut [f32]; 3],
+    a: [&'a [f32]; 3],
+    /// The slot of the block's first particle.
+    first: usize,
+    // Ties the block to its dimension.
+    #[allow(dead_code)]
+    _dim: std::marker::PhantomData<V>,
+}
+
+impl<V: Vector> Block<'_, V> {
+    /// Does what [`move_particle`] does to each particle, with the same operations in the same
+    /// order, so the bits are the same: first every particle's kick and drift, with a check
+    /// that it stayed strictly inside the walls and on its side of each barrier; then the
+    /// walls, one particle at a time, for the few that did not. Adds the block's bounds, largest
+    /// squared speed and first blow-up to `report`.
+    #[inline(always)]
+    fn advance(self, dt: f32, scheme: Scheme, walls: &Boundaries<V>, limit2: f32, report: &mut StepReport<V>) {
+        let Block { x, v, a, first, .. } = self;
+        let len = x[0].len();
+        let mut p = [[0.0f32; BLOCK]; 3];
+        let mut u = [[0.0f32; BLOCK]; 3];
+        let mut inside = [true; BLOCK];
+        for d in 0..V::DIM {
+            let (lo, hi) = (walls.min.axis(d), walls.max.axis(d));
+            let (pd, ud, ad) = (&mut p[d][..len], &mut u[d][..len], &a[d][..len]);
+            let (xd, vd) = (&x[d][..len], &v[d][..len]);
+            match scheme {
+                Scheme::LeapFrog { kick } => {
+                    for j in 0..len {
+                        ud[j] = vd[j] + ad[j] * kick;
+                        pd[j] = xd[j] + ud[j] * dt;
+                    }
                 }
-                let (mut p, mut u) = (V::from_xyz(p), V::from_xyz(u));
-                move_particle(&mut p, &mut u, V::from_xyz(acc), dt, scheme, walls);
-                let (p3, u3) = (p.to_xyz(), u.to_xyz());
-                for d in 0..V::DIM {
-                    xs[d][o] = p3[d];
-                    vs[d][o] = u3[d];
-                }
-                lo = lo.min_by_axis(p);
-                hi = hi.max_by_axis(p);
-                let speed2 = u.length_squared();
-                max_speed2 = max_speed2.max(speed2);
-                if bad.is_none() {
-                    if !u.is_finite() {
-                        bad = Some(Blowup { slot: i, quantity: "velocity", value: u.length() });
-                    } else if !p.is_finite() {
-                        bad = Some(Blowup { slot: i, quantity: "position", value: p.length() });
-                    } else if speed2 > limit2 {
-                        bad = Some(Blowup { slot: i, quantity: "speed", value: speed2.sqrt() });
+                Scheme::Euler => {
+                    for j in 0..len {
+                        pd[j] = xd[j] + vd[j] * dt;
+                        ud[j] = vd[j] + ad[j] * dt;
                     }
                 }
             }
-            StepReport { blowup: bad, bounds: (lo, hi), max_speed2 }
-        })
-        .reduce(
-            || StepReport {
-                blowup: None,
-                bounds: (V::splat_xyz(f32::INFINITY), V::splat_xyz(f32::NEG_INFINITY)),
-                max_speed2: 0.0,
-            },
-            |a, b| StepReport {
-                blowup: a.blowup.or(b.blowup),
-                bounds: (a.bounds.0.min_by_axis(b.bounds.0), a.bounds.1.max_by_axis(b.bounds.1)),
-                max_speed2: a.max_speed2.max(b.max_speed2),
-            },
-        )
+            // Strict bounds (NaN fails them): on a wall, the walls' clamp could change the sign
+            // of a zero, so such a particle takes the exact path.
+            let inside = &mut inside[..len];
+            if walls.periodic {
+                for j in 0..len {
+                    inside[j] &= pd[j] >= lo && pd[j] < hi;
+                }
+            } else {
+                for j in 0..len {
+                    inside[j] &= pd[j] > lo && pd[j] < hi;
+                }
+            }
+        }
+        if !walls.periodic {
+            for &b in &walls.barriers {
+                let past = b.next_up();
+                for j in 0..len {
+                    inside[j] &= if x[0][j] <= b { p[0][j] < b } else { p[0][j] > past };
+                }
+            }
+        }
+        for j in 0..len {
+            if !inside[j] {
+                let (mut old, mut pj, mut uj) = ([0.0; 3], [0.0; 3], [0.0; 3]);
+                for d in 0..V::DIM {
+                    (old[d], pj[d], uj[d]) = (x[d][j], p[d][j], u[d][j]);
+                }
+                let (mut pv, mut uv) = (V::from_xyz(pj), V::from_xyz(uj));
+                walls.collide(V::from_xyz(old), &mut pv, &mut uv);
+                let (pj, uj) = (pv.to_xyz(), uv.to_xyz());
+                for d in 0..V::DIM {
+                    (p[d][j], u[d][j]) = (pj[d], uj[d]);
+                }
+            }
+        }
+        for d in 0..V::DIM {
+            x[d].copy_from_slice(&p[d][..len]);
+            v[d].copy_from_slice(&u[d][..len]);
+            // The reductions below run over whole blocks: a short block is padded with its
+            // first particle, which changes no bound, speed or check.
+            let (p0, u0) = (p[d][0], u[d][0]);
+            p[d][len..].fill(p0);
+            u[d][len..].fill(u0);
+        }
+        // |u|² as `Vector::length_squared` sums it: x² + y² (+ z²), left to right.
+        let mut speed2 = [0.0f32; BLOCK];
+        for d in 0..V::DIM {
+            for j in 0..BLOCK {
+                speed2[j] = if d == 0 { u[d][j] * u[d][j] } else { speed2[j] + u[d][j] * u[d][j] };
+            }
+        }
+        // Bounds and the largest speed in eight running lanes, by compare and select, which
+        // vectorises (f32::min's NaN rule does not). A NaN is skipped either way, and any
+        // order of an exact min or max gives the same value.
+        let (mut lo, mut hi) = (report.bounds.0.to_xyz(), report.bounds.1.to_xyz());
+        let mut finite = true;
+        for d in 0..V::DIM {
+            let (mut low, mut high, mut fin) = ([lo[d]; 8], [hi[d]; 8], [true; 8]);
+            for c in p[d].chunks_exact(8) {
+                for k in 0..8 {
+                    low[k] = if c[k] < low[k] { c[k] } else { low[k] };
+                    high[k] = if c[k] > high[k] { c[k] } else { high[k] };
+                    fin[k] &= c[k].is_finite();
+                }
+            }
+            lo[d] = low.iter().fold(lo[d], |m, &x| m.min(x));
+            hi[d] = high.iter().fold(hi[d], |m, &x| m.max(x));
+            finite &= fin.iter().all(|&f| f);
+        }
+        report.bounds = (V::from_xyz(lo), V::from_xyz(hi));
+        let (mut top, mut below) = ([report.max_speed2; 8], [true; 8]);
+        for c in speed2.chunks_exact(8) {
+            for k in 0..8 {
+                top[k] = if c[k] > top[k] { c[k] } else { top[k] };
+                // False for a NaN speed too.
+                below[k] &= c[k] <= limit2;
+            }
+        }
+        report.max_speed2 = top.iter().fold(report.max_speed2, |m, &x| m.max(x));
+        let fast = below.iter().all(|&b| b);
+        if report.blowup.is_none() && !(fast && finite) {
+            report.blowup = (0..len).find_map(|j| {
+                let (mut pj, mut uj) = ([0.0; 3], [0.0; 3]);
+                for d in 0..V::DIM {
+                    (pj[d], uj[d]) = (p[d][j], u[d][j]);
+                }
+                let (pv, uv) = (V::from_xyz(pj), V::from_xyz(uj));
+                let slot = first + j;
+                if !uv.is_finite() {
+                    Some(Blowup { slot, quantity: "velocity", value: uv.length() })
+                } else if !pv.is_finite() {
+                    Some(Blowup { slot, quantity: "position", value: pv.length() })
+                } else if speed2[j] > limit2 {
+                    Some(Blowup { slot, quantity: "speed", value: speed2[j].sqrt() })
+                } else {
+                    None
+                }
+            });
+        }
+    }
 }
 
 /// One particle by one step, then the walls.

@@ -26,11 +26,26 @@ pub unsafe trait Lanes: Copy + Send + Sync {
     /// hold without spilling (measured on the 100k blocks). Never changes a bit.
     const DENSITY_GROUP: [usize; 2];
     const FORCE_GROUP: [usize; 2];
+    /// A backend's chunk of `LANES` may be walked as two parts of `Part`'s `LANES / 2` lanes,
+    /// one part after the other over all candidates: lane l only ever sums candidates ≡ l
+    /// (mod `LANES`), so the parts' sums are the whole's, bit for bit, and a loop holds one
+    /// part's accumulators in registers (AVX2's two-register values held twice as many, and
+    /// spilled). `Part` is the backend itself where one register holds all `LANES`.
+    type Part: Lanes;
+    /// Whether the loops walk parts, in 2D and in 3D (on AVX2 parts won in 2D and lost in 3D,
+    /// where each part's chunk-skipping branch is poorly predicted).
+    const SPLIT: [bool; 2];
+    /// Lanes of one value: `LANES`, or a part's fewer.
+    const WIDTH: usize;
+    fn part(self) -> Self::Part;
+    /// [`Lanes::sum`] of the value whose parts are `lo` (lanes from 0) and `hi` (the next;
+    /// unused where `Part` is the backend itself).
+    fn sum_parts(self, lo: <Self::Part as Lanes>::F, hi: <Self::Part as Lanes>::F) -> f32;
     fn splat(self, x: f32) -> Self::F;
-    /// Sixteen values from `s[at..at + 16]`.
+    /// `WIDTH` values from `s[at..at + WIDTH]`.
     ///
     /// # Safety
-    /// `at + 16 <= s.len()`.
+    /// `at + WIDTH <= s.len()`.
     unsafe fn load(self, s: &[f32], at: usize) -> Self::F;
     fn add(self, a: Self::F, b: Self::F) -> Self::F;
     fn sub(self, a: Self::F, b: Self::F) -> Self::F;
@@ -50,7 +65,7 @@ pub unsafe trait Lanes: Copy + Send + Sync {
     fn any(self, m: Self::M) -> bool;
     /// `a` where `m` is set, +0 elsewhere.
     fn keep(self, a: Self::F, m: Self::M) -> Self::F;
-    /// Lanes `l < n`.
+    /// Lanes `l < n` (of `WIDTH`).
     fn first(self, n: u32) -> Self::M;
     /// ((l0 + l8) + (l4 + l12)) + … : the pairwise tree halving 16 → 8 → 4 → 2 → 1.
     fn sum(self, a: Self::F) -> f32;
@@ -83,6 +98,17 @@ unsafe impl Lanes for Portable {
     // As AVX2: sixteen lanes take several vector registers on any CPU.
     const DENSITY_GROUP: [usize; 2] = [2, 1];
     const FORCE_GROUP: [usize; 2] = [2, 2];
+    type Part = Self;
+    const SPLIT: [bool; 2] = [false, false];
+    const WIDTH: usize = LANES;
+    #[inline(always)]
+    fn part(self) -> Self {
+        self
+    }
+    #[inline(always)]
+    fn sum_parts(self, lo: Self::F, _hi: Self::F) -> f32 {
+        self.sum(lo)
+    }
     #[inline(always)]
     fn splat(self, x: f32) -> Self::F {
         [x; LANES]
@@ -182,6 +208,17 @@ mod x86 {
         // spill beyond that.
         const DENSITY_GROUP: [usize; 2] = [4, 4];
         const FORCE_GROUP: [usize; 2] = [4, 2];
+        type Part = Self;
+        const SPLIT: [bool; 2] = [false, false];
+        const WIDTH: usize = LANES;
+        #[inline(always)]
+        fn part(self) -> Self {
+            self
+        }
+        #[inline(always)]
+        fn sum_parts(self, lo: Self::F, _hi: Self::F) -> f32 {
+            self.sum(lo)
+        }
         #[inline(always)]
         fn splat(self, x: f32) -> Self::F {
             unsafe { _mm512_set1_ps(x) }
@@ -270,11 +307,23 @@ mod x86 {
     unsafe impl Lanes for Avx2 {
         type F = Pair;
         type M = Pair;
-        // 16 ymm registers, two per value: groups of four spilled to the stack (on Zen 3, 2D
-        // density 2.46 -> 2.02 ms and forces 5.34 -> 4.60 ms a step with groups of two; 3D
-        // density 12.2 -> 9.3 ms with one).
-        const DENSITY_GROUP: [usize; 2] = [2, 1];
-        const FORCE_GROUP: [usize; 2] = [2, 2];
+        // Measured on Zen 3 (2D block, one thread, ms a step): walking whole pairs, groups of
+        // four spilled to the stack and two were best (density 2.46 -> 2.02, forces 5.34 ->
+        // 4.60); walked in parts of one register, 2D takes groups of four again (density and
+        // forces a further 0.84-0.94x). In 3D, whole pairs, one particle in the density pass.
+        const DENSITY_GROUP: [usize; 2] = [4, 1];
+        const FORCE_GROUP: [usize; 2] = [4, 2];
+        type Part = Avx2Half;
+        const SPLIT: [bool; 2] = [true, false];
+        const WIDTH: usize = LANES;
+        #[inline(always)]
+        fn part(self) -> Avx2Half {
+            Avx2Half(())
+        }
+        #[inline(always)]
+        fn sum_parts(self, lo: __m256, hi: __m256) -> f32 {
+            self.sum(Pair(lo, hi))
+        }
         #[inline(always)]
         fn splat(self, x: f32) -> Self::F {
             unsafe { Pair(_mm256_set1_ps(x), _mm256_set1_ps(x)) }
@@ -341,6 +390,95 @@ mod x86 {
             unsafe {
                 let s8 = _mm256_add_ps(a.0, a.1); // l + (l + 8)
                 let s4 = _mm_add_ps(_mm256_castps256_ps128(s8), _mm256_extractf128_ps::<1>(s8));
+                let s2 = _mm_add_ps(s4, _mm_movehl_ps(s4, s4));
+                let s1 = _mm_add_ss(s2, _mm_movehdup_ps(s2));
+                _mm_cvtss_f32(s1)
+            }
+        }
+    }
+
+    /// One of the two ymm registers of an [`Avx2`] value: lanes 0–7 or 8–15 of a chunk.
+    #[derive(Clone, Copy, Debug)]
+    pub struct Avx2Half(());
+
+    // SAFETY: only made by `Avx2::part`, so the AVX2 and FMA features exist.
+    unsafe impl Lanes for Avx2Half {
+        type F = __m256;
+        type M = __m256;
+        const DENSITY_GROUP: [usize; 2] = [4, 4];
+        const FORCE_GROUP: [usize; 2] = [4, 2];
+        type Part = Self;
+        const SPLIT: [bool; 2] = [false, false];
+        const WIDTH: usize = 8;
+        #[inline(always)]
+        fn part(self) -> Self {
+            self
+        }
+        #[inline(always)]
+        fn sum_parts(self, lo: Self::F, _hi: Self::F) -> f32 {
+            self.sum(lo)
+        }
+        #[inline(always)]
+        fn splat(self, x: f32) -> Self::F {
+            unsafe { _mm256_set1_ps(x) }
+        }
+        #[inline(always)]
+        unsafe fn load(self, s: &[f32], at: usize) -> Self::F {
+            debug_assert!(at + 8 <= s.len());
+            unsafe { _mm256_loadu_ps(s.as_ptr().add(at)) }
+        }
+        #[inline(always)]
+        fn add(self, a: Self::F, b: Self::F) -> Self::F {
+            unsafe { _mm256_add_ps(a, b) }
+        }
+        #[inline(always)]
+        fn sub(self, a: Self::F, b: Self::F) -> Self::F {
+            unsafe { _mm256_sub_ps(a, b) }
+        }
+        #[inline(always)]
+        fn mul(self, a: Self::F, b: Self::F) -> Self::F {
+            unsafe { _mm256_mul_ps(a, b) }
+        }
+        #[inline(always)]
+        fn div(self, a: Self::F, b: Self::F) -> Self::F {
+            unsafe { _mm256_div_ps(a, b) }
+        }
+        #[inline(always)]
+        fn sqrt(self, a: Self::F) -> Self::F {
+            unsafe { _mm256_sqrt_ps(a) }
+        }
+        #[inline(always)]
+        fn mul_add(self, a: Self::F, b: Self::F, c: Self::F) -> Self::F {
+            unsafe { _mm256_fmadd_ps(a, b, c) }
+        }
+        #[inline(always)]
+        fn lt(self, a: Self::F, b: Self::F) -> Self::M {
+            unsafe { _mm256_cmp_ps::<_CMP_LT_OQ>(a, b) }
+        }
+        #[inline(always)]
+        fn and(self, a: Self::M, b: Self::M) -> Self::M {
+            unsafe { _mm256_and_ps(a, b) }
+        }
+        #[inline(always)]
+        fn any(self, m: Self::M) -> bool {
+            unsafe { _mm256_movemask_ps(m) != 0 }
+        }
+        #[inline(always)]
+        fn keep(self, a: Self::F, m: Self::M) -> Self::F {
+            unsafe { _mm256_and_ps(a, m) }
+        }
+        #[inline(always)]
+        fn first(self, n: u32) -> Self::M {
+            unsafe {
+                let n = _mm256_set1_ps(n.min(8) as f32);
+                _mm256_cmp_ps::<_CMP_LT_OQ>(_mm256_loadu_ps(IOTA.as_ptr()), n)
+            }
+        }
+        /// (l0 + l4) + … : the tail of the 16-lane tree.
+        #[inline(always)]
+        fn sum(self, a: Self::F) -> f32 {
+            unsafe {
+                let s4 = _mm_add_ps(_mm256_castps256_ps128(a), _mm256_extractf128_ps::<1>(a));
                 let s2 = _mm_add_ps(s4, _mm_movehl_ps(s4, s4));
                 let s1 = _mm_add_ss(s2, _mm_movehdup_ps(s2));
                 _mm_cvtss_f32(s1)
@@ -430,7 +568,21 @@ mod tests {
             assert!(!s.any(s.lt(x, s.splat(-100.0))));
             assert!(s.any(s.first(1)));
             assert_eq!(s.sum(s.add(x, s.splat(1.0))).to_bits(), p.sum(p.add(px, p.splat(1.0))).to_bits());
+            if L::SPLIT.contains(&true) {
+                // The same walked in two parts, as the loops do where the backend splits.
+                let q = s.part();
+                let w = <L::Part as Lanes>::WIDTH;
+                let (lo, hi) = (expression(q, &a, &b, at, 11), expression(q, &a, &b, at + w, 11 - w as u32));
+                assert_eq!(s.sum_parts(lo, hi).to_bits(), want.to_bits(), "parts at {at}");
+            }
         }
+    }
+
+    /// The expression `agree` checks, over `s.WIDTH` lanes from `at`, the first `n` of them kept.
+    fn expression<L: Lanes>(s: L, a: &[f32], b: &[f32], at: usize, n: u32) -> L::F {
+        // SAFETY: the callers stay within a and b.
+        let (x, y) = unsafe { (s.load(a, at), s.load(b, at)) };
+        s.keep(s.mul_add(s.div(s.sqrt(y), x), s.sub(x, y), s.mul(x, x)), s.and(s.lt(x, y), s.first(n)))
     }
 
     struct Agree;

@@ -319,6 +319,32 @@ fn density_group<V: Vector, L: Lanes, const K: usize>(
     ranges: &CandidateRanges,
     i: usize,
 ) -> [f32; K] {
+    let mut rho = [0.0; K];
+    if L::SPLIT[V::DIM - 2] {
+        let p = s.part();
+        let lo = density_part::<V, L::Part, K>(p, ctx, ranges, i, 0);
+        let hi = density_part::<V, L::Part, K>(p, ctx, ranges, i, L::Part::WIDTH);
+        for k in 0..K {
+            rho[k] = ctx.poly6 * s.sum_parts(lo[k], hi[k]);
+        }
+    } else {
+        let acc = density_part::<V, L, K>(s, ctx, ranges, i, 0);
+        for k in 0..K {
+            rho[k] = ctx.poly6 * s.sum(acc[k]);
+        }
+    }
+    rho
+}
+
+/// The lane sums of [`density_group`] in the lanes of one part: from `offset` in every chunk.
+#[inline(always)]
+fn density_part<V: Vector, P: Lanes, const K: usize>(
+    s: P,
+    ctx: &DensityCtx<'_>,
+    ranges: &CandidateRanges,
+    i: usize,
+    offset: usize,
+) -> [P::F; K] {
     // No closures in here: a closure is compiled without the caller's target features, and the
     // lane intrinsics inside it would become calls.
     let (h2, zero) = (s.splat(ctx.h2), s.splat(0.0));
@@ -333,11 +359,13 @@ fn density_group<V: Vector, L: Lanes, const K: usize>(
     for &(start, end) in ranges.as_slice() {
         // One bounds check per range; the loads below stay inside the padded arrays.
         assert!(end as usize <= ctx.len);
-        let mut c = start as usize;
+        // A part whose lanes all lie past the range's end would add exact zeros to sums that
+        // are never −0: skipping it changes no bit.
+        let mut c = start as usize + offset;
         while c < end as usize {
             let mut xs = [zero; 3];
             for d in 0..V::DIM {
-                // SAFETY: c < end <= len, and every array holds len + LANES values.
+                // SAFETY: c < end <= len, and every array holds len + LANES >= c + WIDTH values.
                 xs[d] = unsafe { s.load(x[d], c) };
             }
             // SAFETY: as above.
@@ -356,11 +384,7 @@ fn density_group<V: Vector, L: Lanes, const K: usize>(
             c += LANES;
         }
     }
-    let mut rho = [0.0; K];
-    for k in 0..K {
-        rho[k] = ctx.poly6 * s.sum(acc[k]);
-    }
-    rho
+    acc
 }
 
 #[inline(always)]
@@ -415,7 +439,48 @@ fn force_group<V: Vector, L: Lanes, const K: usize>(
     ranges: &CandidateRanges,
     i: usize,
 ) -> [[f32; 3]; K] {
-    // No closures in here (see density_group).
+    let (mut pressure, mut viscosity) = ([[0.0; 3]; K], [[0.0; 3]; K]);
+    if L::SPLIT[V::DIM - 2] {
+        let p = s.part();
+        let lo = force_part::<V, L::Part, K>(p, ctx, ranges, i, 0);
+        let hi = force_part::<V, L::Part, K>(p, ctx, ranges, i, L::Part::WIDTH);
+        for k in 0..K {
+            for d in 0..V::DIM {
+                pressure[k][d] = s.sum_parts(lo.0[k][d], hi.0[k][d]);
+                viscosity[k][d] = s.sum_parts(lo.1[k][d], hi.1[k][d]);
+            }
+        }
+    } else {
+        let (ap, av) = force_part::<V, L, K>(s, ctx, ranges, i, 0);
+        for k in 0..K {
+            for d in 0..V::DIM {
+                pressure[k][d] = s.sum(ap[k][d]);
+                viscosity[k][d] = s.sum(av[k][d]);
+            }
+        }
+    }
+    let g = ctx.gravity.to_xyz();
+    let mut a = [[0.0; 3]; K];
+    for k in 0..K {
+        let scale = 0.5 / ctx.density[i + k];
+        for d in 0..V::DIM {
+            a[k][d] = (ctx.spiky * pressure[k][d] + ctx.visc * viscosity[k][d]) * scale + g[d];
+        }
+    }
+    a
+}
+
+/// The pressure and viscosity lane sums of [`force_group`] in the lanes of one part.
+#[inline(always)]
+#[allow(clippy::type_complexity)]
+fn force_part<V: Vector, P: Lanes, const K: usize>(
+    s: P,
+    ctx: &ForceCtx<'_, V>,
+    ranges: &CandidateRanges,
+    i: usize,
+    offset: usize,
+) -> ([[P::F; 3]; K], [[P::F; 3]; K]) {
+    // No closures in here (see density_part).
     let (h, h2, zero) = (s.splat(ctx.h), s.splat(ctx.h2), s.splat(0.0));
     let (x, v) = (ctx.x, ctx.v);
     let (mut xi, mut vi) = ([[zero; 3]; K], [[zero; 3]; K]);
@@ -433,11 +498,11 @@ fn force_group<V: Vector, L: Lanes, const K: usize>(
     for &(start, end) in ranges.as_slice() {
         // One bounds check per range; the loads below stay inside the padded arrays.
         assert!(end as usize <= ctx.len);
-        let mut c = start as usize;
+        let mut c = start as usize + offset;
         while c < end as usize {
             let mut xs = [zero; 3];
             for d in 0..V::DIM {
-                // SAFETY: c < end <= len, and every array holds len + LANES values.
+                // SAFETY: c < end <= len, and every array holds len + LANES >= c + WIDTH values.
                 xs[d] = unsafe { s.load(x[d], c) };
             }
             let valid = s.first(end - c as u32);
@@ -480,13 +545,5 @@ fn force_group<V: Vector, L: Lanes, const K: usize>(
             c += LANES;
         }
     }
-    let g = ctx.gravity.to_xyz();
-    let mut a = [[0.0; 3]; K];
-    for k in 0..K {
-        let scale = 0.5 / ctx.density[i + k];
-        for d in 0..V::DIM {
-            a[k][d] = (ctx.spiky * s.sum(ap[k][d]) + ctx.visc * s.sum(av[k][d])) * scale + g[d];
-        }
-    }
-    a
+    (ap, av)
 }

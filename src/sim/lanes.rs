@@ -21,20 +21,13 @@ pub fn pad_for_lanes(v: &mut Vec<f32>, n: usize) {
 pub unsafe trait Lanes: Copy + Send + Sync {
     type F: Copy;
     type M: Copy;
-    /// How many particles of one cell the density and the force loops take at once, in 2D and
-    /// in 3D: they share each candidate load, and take as many as the backend's registers
-    /// hold without spilling (measured on the 100k blocks). Never changes a bit.
-    const DENSITY_GROUP: [usize; 2];
-    const FORCE_GROUP: [usize; 2];
     /// A backend's chunk of `LANES` may be walked as two parts of `Part`'s `LANES / 2` lanes,
     /// one part after the other over all candidates: lane l only ever sums candidates ≡ l
     /// (mod `LANES`), so the parts' sums are the whole's, bit for bit, and a loop holds one
     /// part's accumulators in registers (AVX2's two-register values held twice as many, and
-    /// spilled). `Part` is the backend itself where one register holds all `LANES`.
+    /// spilled). `Part` is the backend itself where one register holds all `LANES`; the loops
+    /// split where its `WIDTH` is less.
     type Part: Lanes;
-    /// Whether the loops walk parts, in 2D and in 3D (on AVX2 parts won in 2D and lost in 3D,
-    /// where each part's chunk-skipping branch is poorly predicted).
-    const SPLIT: [bool; 2];
     /// Lanes of one value: `LANES`, or a part's fewer.
     const WIDTH: usize;
     fn part(self) -> Self::Part;
@@ -95,11 +88,7 @@ fn zip(a: [f32; LANES], b: [f32; LANES], f: impl Fn(f32, f32) -> f32) -> [f32; L
 unsafe impl Lanes for Portable {
     type F = [f32; LANES];
     type M = [bool; LANES];
-    // As AVX2: sixteen lanes take several vector registers on any CPU.
-    const DENSITY_GROUP: [usize; 2] = [2, 1];
-    const FORCE_GROUP: [usize; 2] = [2, 2];
     type Part = Self;
-    const SPLIT: [bool; 2] = [false, false];
     const WIDTH: usize = LANES;
     #[inline(always)]
     fn part(self) -> Self {
@@ -204,12 +193,7 @@ mod x86 {
     unsafe impl Lanes for Avx512 {
         type F = __m512;
         type M = __mmask16;
-        // 32 zmm registers: four particles, but two in the 3D force pass, whose accumulators
-        // spill beyond that.
-        const DENSITY_GROUP: [usize; 2] = [4, 4];
-        const FORCE_GROUP: [usize; 2] = [4, 2];
         type Part = Self;
-        const SPLIT: [bool; 2] = [false, false];
         const WIDTH: usize = LANES;
         #[inline(always)]
         fn part(self) -> Self {
@@ -307,14 +291,7 @@ mod x86 {
     unsafe impl Lanes for Avx2 {
         type F = Pair;
         type M = Pair;
-        // Measured on Zen 3 (2D block, one thread, ms a step): walking whole pairs, groups of
-        // four spilled to the stack and two were best (density 2.46 -> 2.02, forces 5.34 ->
-        // 4.60); walked in parts of one register, 2D takes groups of four again (density and
-        // forces a further 0.84-0.94x). In 3D, whole pairs, one particle in the density pass.
-        const DENSITY_GROUP: [usize; 2] = [4, 1];
-        const FORCE_GROUP: [usize; 2] = [4, 2];
         type Part = Avx2Half;
-        const SPLIT: [bool; 2] = [true, false];
         const WIDTH: usize = LANES;
         #[inline(always)]
         fn part(self) -> Avx2Half {
@@ -405,10 +382,7 @@ mod x86 {
     unsafe impl Lanes for Avx2Half {
         type F = __m256;
         type M = __m256;
-        const DENSITY_GROUP: [usize; 2] = [4, 4];
-        const FORCE_GROUP: [usize; 2] = [4, 2];
         type Part = Self;
-        const SPLIT: [bool; 2] = [false, false];
         const WIDTH: usize = 8;
         #[inline(always)]
         fn part(self) -> Self {
@@ -568,7 +542,7 @@ mod tests {
             assert!(!s.any(s.lt(x, s.splat(-100.0))));
             assert!(s.any(s.first(1)));
             assert_eq!(s.sum(s.add(x, s.splat(1.0))).to_bits(), p.sum(p.add(px, p.splat(1.0))).to_bits());
-            if L::SPLIT.contains(&true) {
+            if <L::Part as Lanes>::WIDTH < LANES {
                 // The same walked in two parts, as the loops do where the backend splits.
                 let q = s.part();
                 let w = <L::Part as Lanes>::WIDTH;

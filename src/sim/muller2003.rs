@@ -261,13 +261,14 @@ impl<V: Vector> Kernel for ForceJob<'_, '_, V> {
     }
 }
 
-/// How many particles of one cell the lane loops take at once ([`Lanes::DENSITY_GROUP`]): they
-/// share every candidate load. Each particle's sums run in the same order either way.
-const fn density_group_of<V: Vector, L: Lanes>() -> usize {
-    L::DENSITY_GROUP[V::DIM - 2]
-}
-const fn force_group_of<V: Vector, L: Lanes>() -> usize {
-    L::FORCE_GROUP[V::DIM - 2]
+/// How many particles of one cell the lane loops take at once: they share every candidate load.
+/// Each particle's sums run in the same order either way, so this never changes a bit. Measured
+/// on the 100k blocks (AVX-512, and AVX2 walking parts): four pay everywhere but in the 3D force
+/// pass, whose accumulators spill beyond two. (AVX2 walking whole two-register values spilled
+/// groups of four, and did best with two.)
+const DENSITY_GROUP: usize = 4;
+const fn force_group_of<V: Vector>() -> usize {
+    if V::DIM == 2 { 4 } else { 2 }
 }
 
 /// Each particle's pressure, volume, pressure × volume and viscosity × volume from its density
@@ -296,10 +297,10 @@ fn density_chunk<V: Vector, L: Lanes>(s: L, ctx: &DensityCtx<'_>, grid: &Grid<V>
             cell = grid.cell_of(i);
             grid.candidate_ranges_into(i, &mut ranges);
         }
-        if density_group_of::<V, L>() >= 4 && o + 3 < out.len() && grid.cell_of(i + 3) == cell {
+        if DENSITY_GROUP >= 4 && o + 3 < out.len() && grid.cell_of(i + 3) == cell {
             out[o..o + 4].copy_from_slice(&density_group::<V, L, 4>(s, ctx, &ranges, i));
             o += 4;
-        } else if density_group_of::<V, L>() >= 2 && o + 1 < out.len() && grid.cell_of(i + 1) == cell {
+        } else if DENSITY_GROUP >= 2 && o + 1 < out.len() && grid.cell_of(i + 1) == cell {
             let [a, b] = density_group::<V, L, 2>(s, ctx, &ranges, i);
             out[o] = a;
             out[o + 1] = b;
@@ -320,7 +321,7 @@ fn density_group<V: Vector, L: Lanes, const K: usize>(
     i: usize,
 ) -> [f32; K] {
     let mut rho = [0.0; K];
-    if L::SPLIT[V::DIM - 2] {
+    if <L::Part as Lanes>::WIDTH < LANES {
         let p = s.part();
         let lo = density_part::<V, L::Part, K>(p, ctx, ranges, i, 0);
         let hi = density_part::<V, L::Part, K>(p, ctx, ranges, i, L::Part::WIDTH);
@@ -405,7 +406,7 @@ fn force_chunk<V: Vector, L: Lanes>(
             cell = grid.cell_of(i);
             grid.candidate_ranges_into(i, &mut ranges);
         }
-        if force_group_of::<V, L>() >= 4 && o + 3 < len && grid.cell_of(i + 3) == cell {
+        if force_group_of::<V>() >= 4 && o + 3 < len && grid.cell_of(i + 3) == cell {
             let a = force_group::<V, L, 4>(s, ctx, &ranges, i);
             for k in 0..4 {
                 for d in 0..V::DIM {
@@ -413,7 +414,7 @@ fn force_chunk<V: Vector, L: Lanes>(
                 }
             }
             o += 4;
-        } else if force_group_of::<V, L>() >= 2 && o + 1 < len && grid.cell_of(i + 1) == cell {
+        } else if force_group_of::<V>() >= 2 && o + 1 < len && grid.cell_of(i + 1) == cell {
             let a = force_group::<V, L, 2>(s, ctx, &ranges, i);
             for k in 0..2 {
                 for d in 0..V::DIM {
@@ -440,7 +441,7 @@ fn force_group<V: Vector, L: Lanes, const K: usize>(
     i: usize,
 ) -> [[f32; 3]; K] {
     let (mut pressure, mut viscosity) = ([[0.0; 3]; K], [[0.0; 3]; K]);
-    if L::SPLIT[V::DIM - 2] {
+    if <L::Part as Lanes>::WIDTH < LANES {
         let p = s.part();
         let lo = force_part::<V, L::Part, K>(p, ctx, ranges, i, 0);
         let hi = force_part::<V, L::Part, K>(p, ctx, ranges, i, L::Part::WIDTH);

@@ -208,16 +208,30 @@ impl<V: Vector> Grid<V> {
         let order = Disjoint::new(&mut self.order);
         let sorted_keys = Disjoint::new(&mut self.sorted_keys);
         self.part_counts.par_chunks_mut(cells).enumerate().for_each(|(p, cursor)| {
-            for i in (p * part_len).min(n)..((p + 1) * part_len).min(n) {
-                let k = keys[i] as usize;
-                let slot = cursor[k] as usize;
-                // SAFETY: the prefix sum gives every (cell, part) its own slots, so no two
-                // writes (in any part) go to the same slot.
-                unsafe {
-                    order.write(slot, i as u32);
-                    sorted_keys.write(slot, k as u32);
+            // Local copies keep their lengths in registers (through the captured ones, every
+            // write reloaded them).
+            let (order, sorted_keys) = (order, sorted_keys);
+            let end = ((p + 1) * part_len).min(n);
+            let mut i = (p * part_len).min(n);
+            // The particles come mostly in cell order (the last step's): a run in one cell
+            // takes its slots from one cursor read, not through a chain of stores and loads.
+            while i < end {
+                let k = keys[i];
+                let mut slot = cursor[k as usize];
+                loop {
+                    // SAFETY: the prefix sum gives every (cell, part) its own slots, so no two
+                    // writes (in any part) go to the same slot.
+                    unsafe {
+                        order.write(slot as usize, i as u32);
+                        sorted_keys.write(slot as usize, k);
+                    }
+                    slot += 1;
+                    i += 1;
+                    if i == end || keys[i] != k {
+                        break;
+                    }
                 }
-                cursor[k] += 1;
+                cursor[k as usize] = slot;
             }
         });
         &self.order

@@ -967,17 +967,21 @@ impl<V: Vector> World<V> {
             let range = c * chunk..((c + 1) * chunk).min(n);
             // SAFETY: every task takes its own chunk of slots, so the ranges are disjoint.
             unsafe {
+                // One pass over the order for positions, velocities and ids (a pass per array
+                // read the order five times in 2D).
+                let mut ox: [&mut [f32]; 3] = [&mut [], &mut [], &mut []];
+                let mut ov: [&mut [f32]; 3] = [&mut [], &mut [], &mut []];
                 for d in 0..V::DIM {
-                    let (ox, ov) = (sx[d].range(range.clone()), sv[d].range(range.clone()));
-                    for (o, s) in range.clone().enumerate() {
-                        let from = order[s] as usize;
-                        ox[o] = x[d][from];
-                        ov[o] = v[d][from];
-                    }
+                    (ox[d], ov[d]) = (sx[d].range(range.clone()), sv[d].range(range.clone()));
                 }
                 let oi = sid.range(range.clone());
                 for (o, s) in range.clone().enumerate() {
-                    oi[o] = id[order[s] as usize];
+                    let from = order[s] as usize;
+                    for d in 0..V::DIM {
+                        ox[d][o] = x[d][from];
+                        ov[d][o] = v[d][from];
+                    }
+                    oi[o] = id[from];
                 }
                 if carry_density {
                     let od = sdensity.range(range.clone());

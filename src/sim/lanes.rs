@@ -301,49 +301,58 @@ mod x86 {
         fn sum_parts(self, lo: __m256, hi: __m256) -> f32 {
             self.sum(Pair(lo, hi))
         }
+        // Each operation is its half's, twice.
         #[inline(always)]
         fn splat(self, x: f32) -> Self::F {
-            unsafe { Pair(_mm256_set1_ps(x), _mm256_set1_ps(x)) }
+            let h = self.part();
+            Pair(h.splat(x), h.splat(x))
         }
         #[inline(always)]
         unsafe fn load(self, s: &[f32], at: usize) -> Self::F {
             debug_assert!(at + LANES <= s.len());
-            unsafe {
-                let p = s.as_ptr().add(at);
-                Pair(_mm256_loadu_ps(p), _mm256_loadu_ps(p.add(8)))
-            }
+            let h = self.part();
+            // SAFETY: the caller's at + 16 <= s.len() covers both halves.
+            unsafe { Pair(h.load(s, at), h.load(s, at + 8)) }
         }
         #[inline(always)]
         fn add(self, a: Self::F, b: Self::F) -> Self::F {
-            unsafe { Pair(_mm256_add_ps(a.0, b.0), _mm256_add_ps(a.1, b.1)) }
+            let h = self.part();
+            Pair(h.add(a.0, b.0), h.add(a.1, b.1))
         }
         #[inline(always)]
         fn sub(self, a: Self::F, b: Self::F) -> Self::F {
-            unsafe { Pair(_mm256_sub_ps(a.0, b.0), _mm256_sub_ps(a.1, b.1)) }
+            let h = self.part();
+            Pair(h.sub(a.0, b.0), h.sub(a.1, b.1))
         }
         #[inline(always)]
         fn mul(self, a: Self::F, b: Self::F) -> Self::F {
-            unsafe { Pair(_mm256_mul_ps(a.0, b.0), _mm256_mul_ps(a.1, b.1)) }
+            let h = self.part();
+            Pair(h.mul(a.0, b.0), h.mul(a.1, b.1))
         }
         #[inline(always)]
         fn div(self, a: Self::F, b: Self::F) -> Self::F {
-            unsafe { Pair(_mm256_div_ps(a.0, b.0), _mm256_div_ps(a.1, b.1)) }
+            let h = self.part();
+            Pair(h.div(a.0, b.0), h.div(a.1, b.1))
         }
         #[inline(always)]
         fn sqrt(self, a: Self::F) -> Self::F {
-            unsafe { Pair(_mm256_sqrt_ps(a.0), _mm256_sqrt_ps(a.1)) }
+            let h = self.part();
+            Pair(h.sqrt(a.0), h.sqrt(a.1))
         }
         #[inline(always)]
         fn mul_add(self, a: Self::F, b: Self::F, c: Self::F) -> Self::F {
-            unsafe { Pair(_mm256_fmadd_ps(a.0, b.0, c.0), _mm256_fmadd_ps(a.1, b.1, c.1)) }
+            let h = self.part();
+            Pair(h.mul_add(a.0, b.0, c.0), h.mul_add(a.1, b.1, c.1))
         }
         #[inline(always)]
         fn lt(self, a: Self::F, b: Self::F) -> Self::M {
-            unsafe { Pair(_mm256_cmp_ps::<_CMP_LT_OQ>(a.0, b.0), _mm256_cmp_ps::<_CMP_LT_OQ>(a.1, b.1)) }
+            let h = self.part();
+            Pair(h.lt(a.0, b.0), h.lt(a.1, b.1))
         }
         #[inline(always)]
         fn and(self, a: Self::M, b: Self::M) -> Self::M {
-            unsafe { Pair(_mm256_and_ps(a.0, b.0), _mm256_and_ps(a.1, b.1)) }
+            let h = self.part();
+            Pair(h.and(a.0, b.0), h.and(a.1, b.1))
         }
         #[inline(always)]
         fn any(self, m: Self::M) -> bool {
@@ -351,26 +360,18 @@ mod x86 {
         }
         #[inline(always)]
         fn keep(self, a: Self::F, m: Self::M) -> Self::F {
-            unsafe { Pair(_mm256_and_ps(a.0, m.0), _mm256_and_ps(a.1, m.1)) }
+            let h = self.part();
+            Pair(h.keep(a.0, m.0), h.keep(a.1, m.1))
         }
         #[inline(always)]
         fn first(self, n: u32) -> Self::M {
-            unsafe {
-                let n = _mm256_set1_ps(n.min(LANES as u32) as f32);
-                let lo = _mm256_loadu_ps(IOTA.as_ptr());
-                let hi = _mm256_loadu_ps(IOTA.as_ptr().add(8));
-                Pair(_mm256_cmp_ps::<_CMP_LT_OQ>(lo, n), _mm256_cmp_ps::<_CMP_LT_OQ>(hi, n))
-            }
+            let h = self.part();
+            Pair(h.first(n), h.first(n.saturating_sub(8)))
         }
         #[inline(always)]
         fn sum(self, a: Self::F) -> f32 {
-            unsafe {
-                let s8 = _mm256_add_ps(a.0, a.1); // l + (l + 8)
-                let s4 = _mm_add_ps(_mm256_castps256_ps128(s8), _mm256_extractf128_ps::<1>(s8));
-                let s2 = _mm_add_ps(s4, _mm_movehl_ps(s4, s4));
-                let s1 = _mm_add_ss(s2, _mm_movehdup_ps(s2));
-                _mm_cvtss_f32(s1)
-            }
+            // l + (l + 8), then the half's tree.
+            self.part().sum(unsafe { _mm256_add_ps(a.0, a.1) })
         }
     }
 

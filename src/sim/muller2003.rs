@@ -320,19 +320,13 @@ fn density_group<V: Vector, L: Lanes, const K: usize>(
     ranges: &CandidateRanges,
     i: usize,
 ) -> [f32; K] {
+    // Where `Part` is the backend itself, its one part is the whole and `sum_parts` ignores `hi`.
+    let p = s.part();
+    let lo = density_part::<V, L::Part, K>(p, ctx, ranges, i, 0);
+    let hi = if L::Part::WIDTH < LANES { density_part::<V, L::Part, K>(p, ctx, ranges, i, L::Part::WIDTH) } else { lo };
     let mut rho = [0.0; K];
-    if <L::Part as Lanes>::WIDTH < LANES {
-        let p = s.part();
-        let lo = density_part::<V, L::Part, K>(p, ctx, ranges, i, 0);
-        let hi = density_part::<V, L::Part, K>(p, ctx, ranges, i, L::Part::WIDTH);
-        for k in 0..K {
-            rho[k] = ctx.poly6 * s.sum_parts(lo[k], hi[k]);
-        }
-    } else {
-        let acc = density_part::<V, L, K>(s, ctx, ranges, i, 0);
-        for k in 0..K {
-            rho[k] = ctx.poly6 * s.sum(acc[k]);
-        }
+    for k in 0..K {
+        rho[k] = ctx.poly6 * s.sum_parts(lo[k], hi[k]);
     }
     rho
 }
@@ -440,32 +434,18 @@ fn force_group<V: Vector, L: Lanes, const K: usize>(
     ranges: &CandidateRanges,
     i: usize,
 ) -> [[f32; 3]; K] {
-    let (mut pressure, mut viscosity) = ([[0.0; 3]; K], [[0.0; 3]; K]);
-    if <L::Part as Lanes>::WIDTH < LANES {
-        let p = s.part();
-        let lo = force_part::<V, L::Part, K>(p, ctx, ranges, i, 0);
-        let hi = force_part::<V, L::Part, K>(p, ctx, ranges, i, L::Part::WIDTH);
-        for k in 0..K {
-            for d in 0..V::DIM {
-                pressure[k][d] = s.sum_parts(lo.0[k][d], hi.0[k][d]);
-                viscosity[k][d] = s.sum_parts(lo.1[k][d], hi.1[k][d]);
-            }
-        }
-    } else {
-        let (ap, av) = force_part::<V, L, K>(s, ctx, ranges, i, 0);
-        for k in 0..K {
-            for d in 0..V::DIM {
-                pressure[k][d] = s.sum(ap[k][d]);
-                viscosity[k][d] = s.sum(av[k][d]);
-            }
-        }
-    }
+    // As in density_group.
+    let p = s.part();
+    let lo = force_part::<V, L::Part, K>(p, ctx, ranges, i, 0);
+    let hi = if L::Part::WIDTH < LANES { force_part::<V, L::Part, K>(p, ctx, ranges, i, L::Part::WIDTH) } else { lo };
     let g = ctx.gravity.to_xyz();
     let mut a = [[0.0; 3]; K];
     for k in 0..K {
         let scale = 0.5 / ctx.density[i + k];
         for d in 0..V::DIM {
-            a[k][d] = (ctx.spiky * pressure[k][d] + ctx.visc * viscosity[k][d]) * scale + g[d];
+            let pressure = s.sum_parts(lo.0[k][d], hi.0[k][d]);
+            let viscosity = s.sum_parts(lo.1[k][d], hi.1[k][d]);
+            a[k][d] = (ctx.spiky * pressure + ctx.visc * viscosity) * scale + g[d];
         }
     }
     a

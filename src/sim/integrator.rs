@@ -108,11 +108,11 @@ struct Block<'a, V> {
 }
 
 impl<V: Vector> Block<'_, V> {
-    /// Does what [`move_particle`] does to each particle, with the same operations in the same
-    /// order, so the bits are the same: first every particle's kick and drift, with a check
-    /// that it stayed strictly inside the walls and on its side of each barrier; then the
-    /// walls, one particle at a time, for the few that did not. Adds the block's bounds, largest
-    /// squared speed and first blow-up to `report`.
+    /// Moves each particle by one step of `scheme` (leap-frog: v += kick·a, then x += dt·v;
+    /// Euler: x += dt·v, then v += dt·a), then applies the walls: first every particle's kick
+    /// and drift, with a check that it stayed strictly inside the walls and on its side of each
+    /// barrier; then `collide`, one particle at a time, for the few that did not. Adds the
+    /// block's bounds, largest squared speed and first blow-up to `report`.
     #[inline(always)]
     fn advance(self, dt: f32, scheme: Scheme, walls: &Boundaries<V>, limit2: f32, report: &mut StepReport<V>) {
         let Block { x, v, a, first, .. } = self;
@@ -240,23 +240,6 @@ impl<V: Vector> Block<'_, V> {
     }
 }
 
-/// One particle by one step, then the walls.
-#[inline(always)]
-pub fn move_particle<V: Vector>(p: &mut V, v: &mut V, a: V, dt: f32, scheme: Scheme, walls: &Boundaries<V>) {
-    let old = *p;
-    match scheme {
-        Scheme::LeapFrog { kick } => {
-            *v += a * kick;
-            *p += *v * dt;
-        }
-        Scheme::Euler => {
-            *p += *v * dt;
-            *v += a * dt;
-        }
-    }
-    walls.collide(old, p, v);
-}
-
 /// The velocity at the current time. Leap-frog stores v^{t−½}: half of the last step's kick
 /// more gives v^t (before the first step it stores v^0). Euler stores v^t itself.
 #[inline]
@@ -322,17 +305,20 @@ mod scheme_tests {
         let error = |leapfrog: bool, steps: usize| {
             let omega = 1.0f32;
             let dt = std::f32::consts::FRAC_PI_2 / steps as f32;
-            let (mut p, mut v) = (Vec2::ZERO, Vec2::new(omega, 0.0));
+            let mut x = [vec![0.0f32], vec![0.0], vec![]];
+            let mut v = [vec![omega], vec![0.0], vec![]];
             for n in 0..steps {
-                let a = p * -(omega * omega);
+                let a = [vec![x[0][0] * -(omega * omega)], vec![x[1][0] * -(omega * omega)], vec![]];
                 let scheme = if leapfrog {
                     Scheme::LeapFrog { kick: if n == 0 { 0.5 * dt } else { dt } }
                 } else {
                     Scheme::Euler
                 };
-                move_particle(&mut p, &mut v, a, dt, scheme, &far);
+                let xs = super::super::disjoint::components(&mut x, 2);
+                let vs = super::super::disjoint::components(&mut v, 2);
+                advance(xs, vs, [&a[0], &a[1], &a[2]], 1, dt, scheme, f32::INFINITY, &far);
             }
-            (p.x - 1.0).abs()
+            (x[0][0] - 1.0).abs()
         };
         let (l1, l2) = (error(true, 50), error(true, 100));
         let (e1, e2) = (error(false, 50), error(false, 100));

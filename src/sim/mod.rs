@@ -1070,6 +1070,77 @@ mod tests {
         assert!(sum.length() < 1e-5 * scale, "3D: {sum} vs {scale}");
     }
 
+    /// The seed solver's lane loops (groups, parts, masks, folded constants) against Müller
+    /// 2003's sums written out in f64 over all pairs, no grid: two fluids, a moving block, 2D
+    /// and 3D. Tolerances: densities within 1e-5 relative (a sum of positive f32 terms, about
+    /// 1e-6 here); accelerations within 1e-5 of each particle's summed term magnitudes (f32
+    /// rounding of ~100 terms, 1e-6 of that scale). A wrong constant, lane or mask errs by whole
+    /// terms, far more.
+    #[test]
+    fn seed_solver_matches_f64_pair_sums() {
+        fn check<V: Vector>(dim: usize) {
+            let scene = cloud_scene(dim);
+            let mut world = World::<V>::new(&scene);
+            world.update_forces().unwrap();
+            let h = f64::from(scene.fluids[0].h);
+            assert!(scene.fluids.iter().all(|f| f64::from(f.h) == h), "one support radius");
+            let pi = std::f64::consts::PI;
+            let (poly6, spiky, visc) = if dim == 2 {
+                (4.0 / (pi * h.powi(8)), 30.0 / (pi * h.powi(5)), 40.0 / (pi * h.powi(5)))
+            } else {
+                (315.0 / (64.0 * pi * h.powi(9)), 45.0 / (pi * h.powi(6)), 45.0 / (pi * h.powi(6)))
+            };
+            let n = world.len();
+            let at = |a: &[Vec<f32>; 3], i: usize| -> [f64; 3] {
+                std::array::from_fn(|d| if d < dim { f64::from(a[d][i]) } else { 0.0 })
+            };
+            let fluid = |i: usize| &scene.fluids[world.fluid[i] as usize];
+            let rho: Vec<f64> = (0..n).map(|i| f64::from(world.density[i])).collect();
+            let pressure = |i: usize| f64::from(fluid(i).stiffness) * (rho[i] - f64::from(fluid(i).rest_density));
+            let gravity = world.gravity_at(world.time()).to_xyz();
+            let mut neighbours = 0;
+            for i in 0..n {
+                let (xi, vi) = (at(&world.x, i), at(&world.v, i));
+                let (mut density, mut acc, mut scale) = (0.0, [0.0f64; 3], 0.0);
+                for j in 0..n {
+                    let (xj, vj) = (at(&world.x, j), at(&world.v, j));
+                    let dx: [f64; 3] = std::array::from_fn(|d| xi[d] - xj[d]);
+                    let r = dx.iter().map(|c| c * c).sum::<f64>().sqrt();
+                    if r >= h {
+                        continue;
+                    }
+                    let mj = f64::from(world.mass[j]);
+                    density += mj * poly6 * (h * h - r * r).powi(3);
+                    if j == i {
+                        continue;
+                    }
+                    neighbours += 1;
+                    // -m_j (p_i + p_j) / 2ρ_j ∇W_spiky, with ∇W_spiky = -C (h - r)² r̂; and the
+                    // pair's mean viscosity times m_j (v_j - v_i) / ρ_j ∇²W_visc.
+                    let fp = mj * (pressure(i) + pressure(j)) / (2.0 * rho[j]) * spiky * (h - r).powi(2) / r;
+                    let mu = 0.5 * f64::from(fluid(i).viscosity + fluid(j).viscosity);
+                    let fv = mu * mj / rho[j] * visc * (h - r);
+                    for d in 0..dim {
+                        let (p, v) = (fp * dx[d], fv * (vj[d] - vi[d]));
+                        acc[d] += (p + v) / rho[i];
+                        scale += (p.abs() + v.abs()) / rho[i];
+                    }
+                }
+                let got = f64::from(world.density[i]);
+                assert!((got - density).abs() <= 1e-5 * density, "{dim}D density {i}: {got} vs {density}");
+                let a = world.acceleration(i).to_xyz();
+                for d in 0..dim {
+                    let want = acc[d] + f64::from(gravity[d]);
+                    let err = (f64::from(a[d]) - want).abs();
+                    assert!(err <= 1e-5 * scale, "{dim}D particle {i} axis {d}: {} vs {want} (scale {scale})", a[d]);
+                }
+            }
+            assert!(neighbours > 10 * n, "{dim}D: a dense cloud ({neighbours} pairs)");
+        }
+        check::<Vec2>(2);
+        check::<Vec3>(3);
+    }
+
     #[test]
     fn ids_follow_particles_through_sorting() {
         let scene = cloud_scene(2);

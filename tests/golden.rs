@@ -1,8 +1,9 @@
 //! Golden images: small deterministic runs (≤ 1000 particles) rendered through the whole
 //! pipeline, their last frame compared with `golden/NAME.png` beside `golden/NAME.toml`.
 //!
-//! Tolerance: every channel of every pixel within ±1. The pipeline is deterministic (IEEE f32
-//! without fused or reordered arithmetic, no `target-cpu=native`, gather-only parallel loops),
+//! Tolerance: every channel of every pixel within ±1. The pipeline is deterministic (exactly
+//! rounded f32 operations, fused multiply-adds included, in a fixed order; no
+//! `target-cpu=native`; gather-only parallel loops),
 //! so on any x86_64 machine the images are identical; ±1 only absorbs a last-bit difference in
 //! a libm function. A larger difference means the physics or the renderer changed.
 //!

@@ -119,6 +119,7 @@ impl Muller2003 {
             poly6: self.kernels.poly6_constant(),
         };
         let chunk = chunk_for(n);
+        let (spiky, visc) = (self.kernels.spiky_grad_constant(), self.kernels.visc_laplacian_constant());
         (
             density.par_chunks_mut(chunk),
             self.pressure[..n].par_chunks_mut(chunk),
@@ -133,10 +134,11 @@ impl Muller2003 {
                 let first = c * chunk;
                 let mass = &ctx.mass[first..first + rho.len()];
                 let out = [p, vol, pvol, mvol];
+                let k = (spiky, visc);
                 match ctx.fluids {
                     // One fluid: no per-particle lookup, so the loop vectorises.
-                    [f] => particle_terms(rho, mass, out, |_| *f),
-                    fluids => particle_terms(rho, mass, out, |o| fluids[fluid[first + o] as usize]),
+                    [f] => particle_terms(rho, mass, out, k, |_| *f),
+                    fluids => particle_terms(rho, mass, out, k, |o| fluids[fluid[first + o] as usize]),
                 }
                 // The largest density (NaN ignored), and whether any is NaN or over the limit,
                 // branch-free; the first such slot is looked for only then.
@@ -262,26 +264,32 @@ impl<V: Vector> Kernel for ForceJob<'_, '_, V> {
 }
 
 /// How many particles of one cell the lane loops take at once: they share every candidate load.
-/// Each particle's sums run in the same order either way, so this never changes a bit. Measured
-/// on the 100k blocks (AVX-512, and AVX2 walking parts): four pay everywhere but in the 3D force
-/// pass, whose accumulators spill beyond two. (AVX2 walking whole two-register values spilled
-/// groups of four, and did best with two.)
+/// Each particle's sums run in the same order either way, so this never changes a bit. Four pay
+/// in both passes and dimensions (100k blocks; AVX-512, and AVX2 walking parts), now that the
+/// force pass keeps one accumulator per axis: with separate pressure and viscosity sums, the 3D
+/// pass spilled beyond two, and AVX2 walking whole two-register values spilled even in 2D.
 const DENSITY_GROUP: usize = 4;
-const fn force_group_of<V: Vector>() -> usize {
-    if V::DIM == 2 { 4 } else { 2 }
-}
+const FORCE_GROUP: usize = 4;
 
-/// Each particle's pressure, volume, pressure × volume and viscosity × volume from its density
-/// and mass, with the constants of its fluid (`fluid_of(o)`).
+/// Each particle's pressure, volume, and the force pass's pressure × volume and viscosity ×
+/// volume from its density and mass, with the constants of its fluid (`fluid_of(o)`). The
+/// kernel constants `(spiky, visc)` are folded into the last two, so that the force loop adds
+/// pressure and viscosity into one accumulator per axis (half the registers).
 #[inline(always)]
-fn particle_terms(rho: &[f32], mass: &[f32], out: [&mut [f32]; 4], fluid_of: impl Fn(usize) -> FluidConstants) {
+fn particle_terms(
+    rho: &[f32],
+    mass: &[f32],
+    out: [&mut [f32]; 4],
+    (spiky, visc): (f32, f32),
+    fluid_of: impl Fn(usize) -> FluidConstants,
+) {
     let [p, vol, pvol, mvol] = out;
     for o in 0..rho.len() {
         let f = fluid_of(o);
         p[o] = f.stiffness * (rho[o] - f.rest_density);
         vol[o] = mass[o] / rho[o];
-        pvol[o] = p[o] * vol[o];
-        mvol[o] = f.viscosity * vol[o];
+        pvol[o] = spiky * p[o] * vol[o];
+        mvol[o] = visc * f.viscosity * vol[o];
     }
 }
 
@@ -400,7 +408,7 @@ fn force_chunk<V: Vector, L: Lanes>(
             cell = grid.cell_of(i);
             grid.candidate_ranges_into(i, &mut ranges);
         }
-        if force_group_of::<V>() >= 4 && o + 3 < len && grid.cell_of(i + 3) == cell {
+        if FORCE_GROUP >= 4 && o + 3 < len && grid.cell_of(i + 3) == cell {
             let a = force_group::<V, L, 4>(s, ctx, &ranges, i);
             for k in 0..4 {
                 for d in 0..V::DIM {
@@ -408,7 +416,7 @@ fn force_chunk<V: Vector, L: Lanes>(
                 }
             }
             o += 4;
-        } else if force_group_of::<V>() >= 2 && o + 1 < len && grid.cell_of(i + 1) == cell {
+        } else if FORCE_GROUP >= 2 && o + 1 < len && grid.cell_of(i + 1) == cell {
             let a = force_group::<V, L, 2>(s, ctx, &ranges, i);
             for k in 0..2 {
                 for d in 0..V::DIM {
@@ -443,24 +451,22 @@ fn force_group<V: Vector, L: Lanes, const K: usize>(
     for k in 0..K {
         let scale = 0.5 / ctx.density[i + k];
         for d in 0..V::DIM {
-            let pressure = s.sum_parts(lo.0[k][d], hi.0[k][d]);
-            let viscosity = s.sum_parts(lo.1[k][d], hi.1[k][d]);
-            a[k][d] = (ctx.spiky * pressure + ctx.visc * viscosity) * scale + g[d];
+            a[k][d] = s.sum_parts(lo[k][d], hi[k][d]) * scale + g[d];
         }
     }
     a
 }
 
-/// The pressure and viscosity lane sums of [`force_group`] in the lanes of one part.
+/// The lane sums of [`force_group`] (pressure and viscosity in one per axis) in the lanes of
+/// one part.
 #[inline(always)]
-#[allow(clippy::type_complexity)]
 fn force_part<V: Vector, P: Lanes, const K: usize>(
     s: P,
     ctx: &ForceCtx<'_, V>,
     ranges: &CandidateRanges,
     i: usize,
     offset: usize,
-) -> ([[P::F; 3]; K], [[P::F; 3]; K]) {
+) -> [[P::F; 3]; K] {
     // No closures in here (see density_part).
     let (h, h2, zero) = (s.splat(ctx.h), s.splat(ctx.h2), s.splat(0.0));
     let (x, v) = (ctx.x, ctx.v);
@@ -471,11 +477,10 @@ fn force_part<V: Vector, P: Lanes, const K: usize>(
             xi[k][d] = s.splat(x[d][i + k]);
             vi[k][d] = s.splat(v[d][i + k]);
         }
-        pi[k] = s.splat(ctx.pressure[i + k]);
-        mui[k] = s.splat(ctx.fluids[ctx.fluid[i + k] as usize].viscosity);
+        pi[k] = s.splat(ctx.spiky * ctx.pressure[i + k]);
+        mui[k] = s.splat(ctx.visc * ctx.fluids[ctx.fluid[i + k] as usize].viscosity);
     }
-    let mut ap = [[zero; 3]; K];
-    let mut av = [[zero; 3]; K];
+    let mut acc = [[zero; 3]; K];
     for &(start, end) in ranges.as_slice() {
         // One bounds check per range; the loads below stay inside the padded arrays.
         assert!(end as usize <= ctx.len);
@@ -518,13 +523,13 @@ fn force_part<V: Vector, P: Lanes, const K: usize>(
                     let fp = s.keep(s.mul(s.mul_add(pi[k], vol, pvol), s.div(s.mul(q, q), r)), ok[k]);
                     let fv = s.keep(s.mul(s.mul_add(mui[k], vol, mvol), q), ok[k]);
                     for d in 0..V::DIM {
-                        ap[k][d] = s.mul_add(fp, dx[k][d], ap[k][d]);
-                        av[k][d] = s.mul_add(fv, s.sub(vs[d], vi[k][d]), av[k][d]);
+                        acc[k][d] = s.mul_add(fp, dx[k][d], acc[k][d]);
+                        acc[k][d] = s.mul_add(fv, s.sub(vs[d], vi[k][d]), acc[k][d]);
                     }
                 }
             }
             c += LANES;
         }
     }
-    (ap, av)
+    acc
 }

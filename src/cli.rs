@@ -335,12 +335,16 @@ fn render(args: RenderArgs, quiet: bool) -> Result<()> {
         }
     });
     let result = pool.install(|| pipeline::run(&scene, &plan, &bar));
+    // A run that could not write its outputs (or was refused before it started) has no summary
+    // to give: printing or writing zeros would read as a measurement.
     let summary = match &result {
-        Ok(s) => *s,
-        Err(RunError::Unstable { summary, .. } | RunError::Interrupted { summary, .. }) => **summary,
-        Err(RunError::Output(_) | RunError::TooLarge { .. }) => Default::default(),
+        Ok(s) => Some(*s),
+        Err(RunError::Unstable { summary, .. } | RunError::Interrupted { summary, .. }) => Some(**summary),
+        Err(RunError::Output(_) | RunError::TooLarge { .. }) => None,
     };
-    if !quiet {
+    if let Some(summary) = summary
+        && !quiet
+    {
         let mut wrote = Vec::new();
         if let Some(d) = &plan.png_dir {
             wrote.push(format!("{}/", d.display()));
@@ -364,7 +368,7 @@ fn render(args: RenderArgs, quiet: bool) -> Result<()> {
             summary.particle_steps_per_s() / 1e6,
         );
     }
-    if let Some(path) = &args.summary_json {
+    if let (Some(path), Some(summary)) = (&args.summary_json, summary) {
         let mut file = AtomicFile::create(path)?;
         writeln!(file, "{}", summary_json(&summary)).with_context(|| format!("writing {}", path.display()))?;
         file.commit()?;

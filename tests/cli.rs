@@ -211,9 +211,12 @@ fn an_earlier_run_is_not_overwritten_without_force() {
     let dir = workdir("force");
     let first = liquidlight(&dir, &["render", "--duration", "0.2", "--gif", "a.gif"]);
     assert!(first.status.success(), "{}", stderr(&first));
-    let again = liquidlight(&dir, &["render", "--duration", "0.1"]);
+    let again = liquidlight(&dir, &["render", "--duration", "0.1", "--summary-json", "s.json"]);
     assert_eq!(again.status.code(), Some(1));
     assert!(stderr(&again).contains("add --force to replace them"), "{}", stderr(&again));
+    // A refused run reports no summary: zeros would read as a measurement.
+    assert!(!stdout(&again).contains("particles"), "{}", stdout(&again));
+    assert!(!dir.join("s.json").exists(), "a refused run wrote a summary");
     let gif = liquidlight(&dir, &["render", "--duration", "0.1", "--no-png", "--gif", "a.gif"]);
     assert!(stderr(&gif).contains("a.gif") && stderr(&gif).contains("--force"), "{}", stderr(&gif));
     // With --force the shorter run replaces the longer one and leaves no stale frame behind.

@@ -73,7 +73,7 @@ pub const KEYS: &[KeyDoc] = &[
         "grid_cell_factor",
         "0.5 to 16",
         "1",
-        "Neighbour-grid cell side in units of h. 1 is fastest; the thesis used 2 and 4.",
+        "Neighbour-grid cell side in units of h (in 3D, half that along x). 1 is fastest; the thesis used 2 and 4.",
     ),
     k(
         "world",

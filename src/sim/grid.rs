@@ -42,6 +42,14 @@ impl CandidateRanges {
     }
 }
 
+/// Cells are this many times shorter along x than along the other axes (2D, 3D), and the reach
+/// along x that many times longer: a row of candidates then spans 2h + 2h/split instead of 3h,
+/// and the particles of one cell, which the lane loops take as a group, lie closer together.
+/// The 3D 100k block ran 0.91 of the wall with 2 (two threads, four paired rounds); 3 and 4 did
+/// no better. In 2D a cell of side h holds about four particles, one group, and splitting it
+/// only made the step slower.
+const X_SPLIT: [usize; 2] = [1, 2];
+
 /// Slack on the cell side so that float rounding in the cell index can never put two particles
 /// closer than h more than one cell apart.
 const CELL_SLACK: f32 = 1.0 + 1e-5;
@@ -56,8 +64,8 @@ pub struct Grid<V: Vector> {
     periodic: Option<(V, V)>,
     /// Cells per axis; the third is 1 in 2D.
     dims: [usize; 3],
-    /// How many cells each side of a particle's own cell may hold neighbours.
-    reach: usize,
+    /// How many cells each side of a particle's own cell may hold neighbours, per axis.
+    reach: [usize; 3],
     /// `cell_start[c]..cell_start[c + 1]` are the sorted slots of cell `c`; one extra entry.
     cell_start: Vec<u32>,
     /// Cell of each particle, in the caller's current order, then in sorted order.
@@ -78,7 +86,7 @@ impl<V: Vector> Default for Grid<V> {
             inv_cell: [1.0; 3],
             periodic: None,
             dims: [1; 3],
-            reach: 1,
+            reach: [1; 3],
             cell_start: Vec::new(),
             keys: Vec::new(),
             sorted_keys: Vec::new(),
@@ -97,7 +105,7 @@ impl<V: Vector> Grid<V> {
     }
 
     /// Sorts the particles (positions as component arrays, `n` of them) into cells of side
-    /// `cell_factor · h` (at least h/2) and returns the permutation: slot `s` of the new order
+    /// `cell_factor · h` (at least h/2; along x, that over [`X_SPLIT`]) and returns the permutation: slot `s` of the new order
     /// holds the particle that was at `order[s]`. The counting sort is stable, so its result is
     /// unique: the same whatever the number of threads.
     /// `bounds` are the particles' bounding box if the caller knows it (the integrator computes
@@ -122,14 +130,17 @@ impl<V: Vector> Grid<V> {
             self.dims = dims;
             self.origin = lo;
             self.inv_cell = inv;
-            self.reach = 1;
+            self.reach = [1; 3];
         } else {
             let (lo, hi) = bounds_known.unwrap_or_else(|| bounds::<V>(x, n));
             let mut cell = (cell_factor.max(0.5) * h) * CELL_SLACK;
             // Keep the cell count O(N): sparse particles in a big box get bigger cells.
             let max_cells = (2 * n + 4096) as f64;
+            let split = X_SPLIT[V::DIM - 2];
             loop {
-                let dims = cell_dims::<V>(lo, hi, cell);
+                let mut sides = [cell; 3];
+                sides[0] = cell / split as f32;
+                let dims = cell_dims::<V>(lo, hi, sides);
                 if dims.iter().map(|&d| d as f64).product::<f64>() <= max_cells {
                     self.dims = dims;
                     break;
@@ -137,8 +148,9 @@ impl<V: Vector> Grid<V> {
                 cell *= 1.25;
             }
             self.origin = lo;
-            self.inv_cell = [1.0 / cell; 3];
-            self.reach = (h / cell).ceil().max(1.0) as usize;
+            self.inv_cell = [split as f32 / cell, 1.0 / cell, 1.0 / cell];
+            let reach = (h / cell).ceil().max(1.0) as usize;
+            self.reach = [reach * split, reach, reach];
         }
 
         let (origin, inv_cell, dims) = (self.origin.to_xyz(), self.inv_cell, self.dims);
@@ -278,7 +290,7 @@ impl<V: Vector> Grid<V> {
             let w = f - d * (f / d).floor();
             return w.is_finite().then(|| (w.max(0.0) as usize).min(self.dims[axis] - 1));
         }
-        let (lo, hi) = (-(self.reach as f32), (self.dims[axis] + self.reach) as f32);
+        let (lo, hi) = (-(self.reach[axis] as f32), (self.dims[axis] + self.reach[axis]) as f32);
         (f >= lo && f < hi).then(|| (f.max(0.0) as usize).min(self.dims[axis] - 1))
     }
 
@@ -302,9 +314,9 @@ impl<V: Vector> Grid<V> {
             *out = self.periodic_ranges_of_cell([cx, cy, cz]);
             return;
         }
-        let r = self.reach;
-        let x0 = cx.saturating_sub(r);
-        let x1 = (cx + r).min(nx - 1);
+        let [rx, r, _] = self.reach;
+        let x0 = cx.saturating_sub(rx);
+        let x1 = (cx + rx).min(nx - 1);
         let (y0, y1) = (cy.saturating_sub(r), (cy + r).min(ny - 1));
         let (z0, z1) = if V::DIM == 3 { (cz.saturating_sub(r), (cz + r).min(nz - 1)) } else { (0, 0) };
         let mut len = 0;
@@ -395,11 +407,11 @@ pub fn bounds<V: Vector>(x: [&[f32]; 3], n: usize) -> (V, V) {
         .reduce(|| (first, first), |(a, b), (c, d)| (a.min_by_axis(c), b.max_by_axis(d)))
 }
 
-fn cell_dims<V: Vector>(lo: V, hi: V, cell: f32) -> [usize; 3] {
+fn cell_dims<V: Vector>(lo: V, hi: V, sides: [f32; 3]) -> [usize; 3] {
     let mut dims = [1usize; 3];
     for (a, d) in dims.iter_mut().enumerate().take(V::DIM) {
         let extent = (hi.axis(a) - lo.axis(a)).max(0.0);
-        *d = (extent / cell) as usize + 1;
+        *d = (extent / sides[a]) as usize + 1;
     }
     dims
 }

@@ -103,7 +103,6 @@ struct Block<'a, V> {
     /// The slot of the block's first particle.
     first: usize,
     // Ties the block to its dimension.
-    #[allow(dead_code)]
     _dim: std::marker::PhantomData<V>,
 }
 

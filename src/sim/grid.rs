@@ -43,7 +43,7 @@ impl CandidateRanges {
 }
 
 /// Cells are this many times shorter along x than along the other axes (2D, 3D), and the reach
-/// along x that many times longer: a row of candidates then spans 2h + 2h/split instead of 3h,
+/// along x that many times longer: a row of candidates then spans 2h + h/split instead of 3h,
 /// and the particles of one cell, which the lane loops take as a group, lie closer together.
 /// The 3D 100k block ran 0.91 of the wall with 2 (two threads, four paired rounds); 3 and 4 did
 /// no better. In 2D a cell of side h holds about four particles, one group, and splitting it
@@ -105,9 +105,9 @@ impl<V: Vector> Grid<V> {
     }
 
     /// Sorts the particles (positions as component arrays, `n` of them) into cells of side
-    /// `cell_factor · h` (at least h/2; along x, that over [`X_SPLIT`]) and returns the permutation: slot `s` of the new order
-    /// holds the particle that was at `order[s]`. The counting sort is stable, so its result is
-    /// unique: the same whatever the number of threads.
+    /// `cell_factor · h` (at least h/2; along x, that over `X_SPLIT`) and returns the
+    /// permutation: slot `s` of the new order holds the particle that was at `order[s]`. The
+    /// counting sort is stable, so its result is unique: the same whatever the number of threads.
     /// `bounds` are the particles' bounding box if the caller knows it (the integrator computes
     /// it on the way), else it is computed here.
     pub fn rebuild(

@@ -160,12 +160,8 @@ impl<V: Vector> Block<'_, V> {
         }
         for j in 0..len {
             if !inside[j] {
-                let (mut old, mut pj, mut uj) = ([0.0; 3], [0.0; 3], [0.0; 3]);
-                for d in 0..V::DIM {
-                    (old[d], pj[d], uj[d]) = (x[d][j], p[d][j], u[d][j]);
-                }
-                let (mut pv, mut uv) = (V::from_xyz(pj), V::from_xyz(uj));
-                walls.collide(V::from_xyz(old), &mut pv, &mut uv);
+                let (mut pv, mut uv) = (vector::<V>(|d| p[d][j]), vector::<V>(|d| u[d][j]));
+                walls.collide(vector(|d| x[d][j]), &mut pv, &mut uv);
                 let (pj, uj) = (pv.to_xyz(), uv.to_xyz());
                 for d in 0..V::DIM {
                     (p[d][j], u[d][j]) = (pj[d], uj[d]);
@@ -219,11 +215,7 @@ impl<V: Vector> Block<'_, V> {
         let fast = below.iter().all(|&b| b);
         if report.blowup.is_none() && !(fast && finite) {
             report.blowup = (0..len).find_map(|j| {
-                let (mut pj, mut uj) = ([0.0; 3], [0.0; 3]);
-                for d in 0..V::DIM {
-                    (pj[d], uj[d]) = (p[d][j], u[d][j]);
-                }
-                let (pv, uv) = (V::from_xyz(pj), V::from_xyz(uj));
+                let (pv, uv) = (vector::<V>(|d| p[d][j]), vector::<V>(|d| u[d][j]));
                 let slot = first + j;
                 if !uv.is_finite() {
                     Some(Blowup { slot, quantity: "velocity", value: uv.length() })
@@ -237,6 +229,12 @@ impl<V: Vector> Block<'_, V> {
             });
         }
     }
+}
+
+/// The vector whose components are `component(d)` for the axes of `V`.
+#[inline(always)]
+fn vector<V: Vector>(component: impl Fn(usize) -> f32) -> V {
+    V::from_xyz(std::array::from_fn(|d| if d < V::DIM { component(d) } else { 0.0 }))
 }
 
 /// The velocity at the current time. Leap-frog stores v^{t−½}: half of the last step's kick

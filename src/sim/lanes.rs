@@ -1,6 +1,7 @@
 //! Sixteen f32 lanes with three backends: AVX-512 (one zmm register), AVX2 + FMA (two ymm, which
-//! loops may walk as two one-register parts: [`Lanes::Part`]) and portable Rust (an array). The solver's loops are written once, generic over [`Lanes`], and the
-//! backend is chosen at run time. Every operation is exactly rounded on every backend (fused
+//! loops may walk as two one-register parts: [`Lanes::Part`]) and portable Rust (an array). The
+//! solver's loops are written once, generic over [`Lanes`], and the backend is chosen at run
+//! time. Every operation is exactly rounded on every backend (fused
 //! multiply-add, IEEE sqrt and division, the same pairwise tree for the horizontal sum), so all
 //! three give the same bits and results never depend on the machine.
 

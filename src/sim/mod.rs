@@ -1078,7 +1078,8 @@ mod tests {
     /// terms, far more.
     #[test]
     fn seed_solver_matches_f64_pair_sums() {
-        fn check<V: Vector>(dim: usize) {
+        fn check<V: Vector>() {
+            let dim = V::DIM;
             let scene = cloud_scene(dim);
             let mut world = World::<V>::new(&scene);
             world.update_forces().unwrap();
@@ -1137,8 +1138,8 @@ mod tests {
             }
             assert!(neighbours > 10 * n, "{dim}D: a dense cloud ({neighbours} pairs)");
         }
-        check::<Vec2>(2);
-        check::<Vec3>(3);
+        check::<Vec2>();
+        check::<Vec3>();
     }
 
     #[test]

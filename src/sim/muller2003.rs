@@ -119,7 +119,7 @@ impl Muller2003 {
             poly6: self.kernels.poly6_constant(),
         };
         let chunk = chunk_for(n);
-        let (spiky, visc) = (self.kernels.spiky_grad_constant(), self.kernels.visc_laplacian_constant());
+        let constants = (self.kernels.spiky_grad_constant(), self.kernels.visc_laplacian_constant());
         (
             density.par_chunks_mut(chunk),
             self.pressure[..n].par_chunks_mut(chunk),
@@ -134,11 +134,10 @@ impl Muller2003 {
                 let first = c * chunk;
                 let mass = &ctx.mass[first..first + rho.len()];
                 let out = [p, vol, pvol, mvol];
-                let k = (spiky, visc);
                 match ctx.fluids {
                     // One fluid: no per-particle lookup, so the loop vectorises.
-                    [f] => particle_terms(rho, mass, out, k, |_| *f),
-                    fluids => particle_terms(rho, mass, out, k, |o| fluids[fluid[first + o] as usize]),
+                    [f] => particle_terms(rho, mass, out, constants, |_| *f),
+                    fluids => particle_terms(rho, mass, out, constants, |o| fluids[fluid[first + o] as usize]),
                 }
                 // The largest density (NaN ignored), and whether any is NaN or over the limit,
                 // branch-free; the first such slot is looked for only then.

@@ -59,6 +59,10 @@ pub unsafe trait Lanes: Copy + Send + Sync {
     fn any(self, m: Self::M) -> bool;
     /// `a` where `m` is set, +0 elsewhere.
     fn keep(self, a: Self::F, m: Self::M) -> Self::F;
+    /// `a` where `m` is set, `b` elsewhere.
+    fn select(self, m: Self::M, a: Self::F, b: Self::F) -> Self::F;
+    /// `a` where `a > b`, else `b` (so `max(-0, +0)` and `max(NaN, b)` are `b`).
+    fn max(self, a: Self::F, b: Self::F) -> Self::F;
     /// Lanes `l < n` (of `WIDTH`).
     fn first(self, n: u32) -> Self::M;
     /// ((l0 + l8) + (l4 + l12)) + … : the pairwise tree halving 16 → 8 → 4 → 2 → 1.
@@ -146,6 +150,14 @@ unsafe impl Lanes for Portable {
     #[inline(always)]
     fn keep(self, a: Self::F, m: Self::M) -> Self::F {
         std::array::from_fn(|l| if m[l] { a[l] } else { 0.0 })
+    }
+    #[inline(always)]
+    fn select(self, m: Self::M, a: Self::F, b: Self::F) -> Self::F {
+        std::array::from_fn(|l| if m[l] { a[l] } else { b[l] })
+    }
+    #[inline(always)]
+    fn max(self, a: Self::F, b: Self::F) -> Self::F {
+        zip(a, b, |x, y| if x > y { x } else { y })
     }
     #[inline(always)]
     fn first(self, n: u32) -> Self::M {
@@ -258,6 +270,15 @@ mod x86 {
             unsafe { _mm512_maskz_mov_ps(m, a) }
         }
         #[inline(always)]
+        fn select(self, m: Self::M, a: Self::F, b: Self::F) -> Self::F {
+            unsafe { _mm512_mask_blend_ps(m, b, a) }
+        }
+        #[inline(always)]
+        fn max(self, a: Self::F, b: Self::F) -> Self::F {
+            // vmaxps returns its second operand unless the first is greater.
+            unsafe { _mm512_max_ps(a, b) }
+        }
+        #[inline(always)]
         fn first(self, n: u32) -> Self::M {
             if n >= LANES as u32 { u16::MAX } else { ((1u32 << n) - 1) as u16 }
         }
@@ -365,6 +386,16 @@ mod x86 {
             Pair(h.keep(a.0, m.0), h.keep(a.1, m.1))
         }
         #[inline(always)]
+        fn select(self, m: Self::M, a: Self::F, b: Self::F) -> Self::F {
+            let h = self.part();
+            Pair(h.select(m.0, a.0, b.0), h.select(m.1, a.1, b.1))
+        }
+        #[inline(always)]
+        fn max(self, a: Self::F, b: Self::F) -> Self::F {
+            let h = self.part();
+            Pair(h.max(a.0, b.0), h.max(a.1, b.1))
+        }
+        #[inline(always)]
         fn first(self, n: u32) -> Self::M {
             let h = self.part();
             Pair(h.first(n), h.first(n.saturating_sub(8)))
@@ -442,6 +473,15 @@ mod x86 {
         #[inline(always)]
         fn keep(self, a: Self::F, m: Self::M) -> Self::F {
             unsafe { _mm256_and_ps(a, m) }
+        }
+        #[inline(always)]
+        fn select(self, m: Self::M, a: Self::F, b: Self::F) -> Self::F {
+            unsafe { _mm256_blendv_ps(b, a, m) }
+        }
+        #[inline(always)]
+        fn max(self, a: Self::F, b: Self::F) -> Self::F {
+            // vmaxps returns its second operand unless the first is greater.
+            unsafe { _mm256_max_ps(a, b) }
         }
         #[inline(always)]
         fn first(self, n: u32) -> Self::M {
@@ -544,6 +584,13 @@ mod tests {
             assert!(!s.any(s.lt(x, s.splat(-100.0))));
             assert!(s.any(s.first(1)));
             assert_eq!(s.sum(s.add(x, s.splat(1.0))).to_bits(), p.sum(p.add(px, p.splat(1.0))).to_bits());
+            assert_eq!(s.sum(s.select(s.lt(x, y), x, y)).to_bits(), p.sum(p.select(p.lt(px, py), px, py)).to_bits());
+            assert_eq!(
+                s.sum(s.max(s.sub(x, y), s.splat(0.0))).to_bits(),
+                p.sum(p.max(p.sub(px, py), p.splat(0.0))).to_bits()
+            );
+            // The loops rely on max(-0, +0) being +0.
+            assert_eq!(s.sum(s.max(s.splat(-0.0), s.splat(0.0))).to_bits(), 0);
             if <L::Part as Lanes>::WIDTH < LANES {
                 // The same walked in two parts, as the loops do where the backend splits.
                 let q = s.part();

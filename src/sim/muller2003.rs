@@ -270,6 +270,10 @@ impl<V: Vector> Kernel for ForceJob<'_, '_, V> {
 const DENSITY_GROUP: usize = 4;
 const FORCE_GROUP: usize = 4;
 
+/// Where the lane loops put candidates past a range's end: finite, so their differences stay
+/// finite, and so far that their squared distance from any particle is at least h² (or +∞).
+const FAR: f32 = 1e30;
+
 /// Each particle's pressure, volume, and the force pass's pressure × volume and viscosity ×
 /// volume from its density and mass, with the constants of its fluid (`fluid_of(o)`). The
 /// kernel constants `(spiky, visc)` are folded into the last two, so that the force loop adds
@@ -349,7 +353,7 @@ fn density_part<V: Vector, P: Lanes, const K: usize>(
 ) -> [P::F; K] {
     // No closures in here: a closure is compiled without the caller's target features, and the
     // lane intrinsics inside it would become calls.
-    let (h2, zero) = (s.splat(ctx.h2), s.splat(0.0));
+    let (h2, zero, far) = (s.splat(ctx.h2), s.splat(0.0), s.splat(FAR));
     let (x, mass) = (ctx.x, ctx.mass);
     let mut xi = [[zero; 3]; K];
     for k in 0..K {
@@ -365,23 +369,24 @@ fn density_part<V: Vector, P: Lanes, const K: usize>(
         // are never −0: skipping it changes no bit.
         let mut c = start as usize + offset;
         while c < end as usize {
+            let valid = s.first(end - c as u32);
             let mut xs = [zero; 3];
             for d in 0..V::DIM {
                 // SAFETY: c < end <= len, and every array holds len + LANES >= c + WIDTH values.
-                xs[d] = unsafe { s.load(x[d], c) };
+                xs[d] = s.select(valid, unsafe { s.load(x[d], c) }, far);
             }
             // SAFETY: as above.
             let m = unsafe { s.load(mass, c) };
-            let valid = s.first(end - c as u32);
             for k in 0..K {
                 let mut r2 = s.splat(0.0);
                 for d in 0..V::DIM {
                     let t = s.sub(xi[k][d], xs[d]);
                     r2 = s.mul_add(t, t, r2);
                 }
-                let w = s.sub(h2, r2);
-                let term = s.mul(s.mul(s.mul(w, w), w), m);
-                acc[k] = s.add(acc[k], s.keep(term, s.lt_in(valid, r2, h2)));
+                // Beyond h (and past the range's end, where r² ≥ h² too) w is +0, and so is
+                // the term: no mask needed.
+                let w = s.max(s.sub(h2, r2), zero);
+                acc[k] = s.add(acc[k], s.mul(s.mul(s.mul(w, w), w), m));
             }
             c += LANES;
         }
@@ -467,7 +472,7 @@ fn force_part<V: Vector, P: Lanes, const K: usize>(
     offset: usize,
 ) -> [[P::F; 3]; K] {
     // No closures in here (see density_part).
-    let (h, h2, zero) = (s.splat(ctx.h), s.splat(ctx.h2), s.splat(0.0));
+    let (h, h2, zero, far) = (s.splat(ctx.h), s.splat(ctx.h2), s.splat(0.0), s.splat(FAR));
     let (x, v) = (ctx.x, ctx.v);
     let (mut xi, mut vi) = ([[zero; 3]; K], [[zero; 3]; K]);
     let (mut pi, mut mui) = ([zero; K], [zero; K]);
@@ -485,15 +490,15 @@ fn force_part<V: Vector, P: Lanes, const K: usize>(
         assert!(end as usize <= ctx.len);
         let mut c = start as usize + offset;
         while c < end as usize {
+            let valid = s.first(end - c as u32);
             let mut xs = [zero; 3];
             for d in 0..V::DIM {
                 // SAFETY: c < end <= len, and every array holds len + LANES >= c + WIDTH values.
-                xs[d] = unsafe { s.load(x[d], c) };
+                xs[d] = s.select(valid, unsafe { s.load(x[d], c) }, far);
             }
-            let valid = s.first(end - c as u32);
             let mut dx = [[zero; 3]; K];
             let mut r2 = [zero; K];
-            let mut ok = [valid; K];
+            let mut ok = [s.lt(zero, zero); K];
             let mut any = false;
             for k in 0..K {
                 for d in 0..V::DIM {
@@ -501,8 +506,8 @@ fn force_part<V: Vector, P: Lanes, const K: usize>(
                     r2[k] = s.mul_add(dx[k][d], dx[k][d], r2[k]);
                 }
                 // r2 > 0 skips the particle itself (and exact duplicates, whose direction is
-                // undefined).
-                ok[k] = s.lt_in(s.lt_in(valid, r2[k], h2), zero, r2[k]);
+                // undefined); lanes past the range's end lie beyond h.
+                ok[k] = s.lt_in(s.lt(r2[k], h2), zero, r2[k]);
                 any |= s.any(ok[k]);
             }
             // Many chunks of a 3D neighbourhood hold no neighbour: skip their sqrt and
@@ -517,10 +522,12 @@ fn force_part<V: Vector, P: Lanes, const K: usize>(
                     vs[d] = unsafe { s.load(v[d], c) };
                 }
                 for k in 0..K {
-                    let r = s.sqrt(r2[k]);
+                    // r = h outside the support makes q, and both terms, exact zeros (±0,
+                    // which leave the sums' bits as they are): no mask on the terms.
+                    let r = s.select(ok[k], s.sqrt(r2[k]), h);
                     let q = s.sub(h, r);
-                    let fp = s.keep(s.mul(s.mul_add(pi[k], vol, pvol), s.div(s.mul(q, q), r)), ok[k]);
-                    let fv = s.keep(s.mul(s.mul_add(mui[k], vol, mvol), q), ok[k]);
+                    let fp = s.mul(s.mul_add(pi[k], vol, pvol), s.div(s.mul(q, q), r));
+                    let fv = s.mul(s.mul_add(mui[k], vol, mvol), q);
                     for d in 0..V::DIM {
                         acc[k][d] = s.mul_add(fp, dx[k][d], acc[k][d]);
                         acc[k][d] = s.mul_add(fv, s.sub(vs[d], vi[k][d]), acc[k][d]);

@@ -48,6 +48,8 @@ pub unsafe trait Lanes: Copy + Send + Sync {
     fn sqrt(self, a: Self::F) -> Self::F;
     /// a · b + c with one rounding.
     fn mul_add(self, a: Self::F, b: Self::F, c: Self::F) -> Self::F;
+    /// c − a · b with one rounding: `mul_add(a, −b, c)`, bit for bit.
+    fn neg_mul_add(self, a: Self::F, b: Self::F, c: Self::F) -> Self::F;
     fn lt(self, a: Self::F, b: Self::F) -> Self::M;
     fn and(self, a: Self::M, b: Self::M) -> Self::M;
     /// `a < b` in the lanes of `m` (unset elsewhere): `and(m, lt(a, b))`, which AVX-512 does
@@ -134,6 +136,10 @@ unsafe impl Lanes for Portable {
     #[inline(always)]
     fn mul_add(self, a: Self::F, b: Self::F, c: Self::F) -> Self::F {
         std::array::from_fn(|l| a[l].mul_add(b[l], c[l]))
+    }
+    #[inline(always)]
+    fn neg_mul_add(self, a: Self::F, b: Self::F, c: Self::F) -> Self::F {
+        std::array::from_fn(|l| (-a[l]).mul_add(b[l], c[l]))
     }
     #[inline(always)]
     fn lt(self, a: Self::F, b: Self::F) -> Self::M {
@@ -248,6 +254,10 @@ mod x86 {
         #[inline(always)]
         fn mul_add(self, a: Self::F, b: Self::F, c: Self::F) -> Self::F {
             unsafe { _mm512_fmadd_ps(a, b, c) }
+        }
+        #[inline(always)]
+        fn neg_mul_add(self, a: Self::F, b: Self::F, c: Self::F) -> Self::F {
+            unsafe { _mm512_fnmadd_ps(a, b, c) }
         }
         #[inline(always)]
         fn lt(self, a: Self::F, b: Self::F) -> Self::M {
@@ -367,6 +377,11 @@ mod x86 {
             Pair(h.mul_add(a.0, b.0, c.0), h.mul_add(a.1, b.1, c.1))
         }
         #[inline(always)]
+        fn neg_mul_add(self, a: Self::F, b: Self::F, c: Self::F) -> Self::F {
+            let h = self.part();
+            Pair(h.neg_mul_add(a.0, b.0, c.0), h.neg_mul_add(a.1, b.1, c.1))
+        }
+        #[inline(always)]
         fn lt(self, a: Self::F, b: Self::F) -> Self::M {
             let h = self.part();
             Pair(h.lt(a.0, b.0), h.lt(a.1, b.1))
@@ -457,6 +472,10 @@ mod x86 {
         #[inline(always)]
         fn mul_add(self, a: Self::F, b: Self::F, c: Self::F) -> Self::F {
             unsafe { _mm256_fmadd_ps(a, b, c) }
+        }
+        #[inline(always)]
+        fn neg_mul_add(self, a: Self::F, b: Self::F, c: Self::F) -> Self::F {
+            unsafe { _mm256_fnmadd_ps(a, b, c) }
         }
         #[inline(always)]
         fn lt(self, a: Self::F, b: Self::F) -> Self::M {
@@ -584,6 +603,11 @@ mod tests {
             assert!(!s.any(s.lt(x, s.splat(-100.0))));
             assert!(s.any(s.first(1)));
             assert_eq!(s.sum(s.add(x, s.splat(1.0))).to_bits(), p.sum(p.add(px, p.splat(1.0))).to_bits());
+            assert_eq!(s.sum(s.neg_mul_add(x, y, x)).to_bits(), p.sum(p.neg_mul_add(px, py, px)).to_bits());
+            assert_eq!(
+                s.sum(s.neg_mul_add(x, s.sub(x, y), y)).to_bits(),
+                s.sum(s.mul_add(x, s.sub(y, x), y)).to_bits()
+            );
             assert_eq!(s.sum(s.select(s.lt(x, y), x, y)).to_bits(), p.sum(p.select(p.lt(px, py), px, py)).to_bits());
             assert_eq!(
                 s.sum(s.max(s.sub(x, y), s.splat(0.0))).to_bits(),

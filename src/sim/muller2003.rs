@@ -378,9 +378,13 @@ fn density_part<V: Vector, P: Lanes, const K: usize>(
             // SAFETY: as above.
             let m = unsafe { s.load(mass, c) };
             for k in 0..K {
-                let mut r2 = s.splat(0.0);
-                for d in 0..V::DIM {
-                    let t = s.sub(xi[k][d], xs[d]);
+                // xs − xi, not xi − xs: the candidate's value in a register, the particle's
+                // may come from memory. The first square is a product: fma(t, t, +0) rounds
+                // the same.
+                let t = s.sub(xs[0], xi[k][0]);
+                let mut r2 = s.mul(t, t);
+                for d in 1..V::DIM {
+                    let t = s.sub(xs[d], xi[k][d]);
                     r2 = s.mul_add(t, t, r2);
                 }
                 // Beyond h (and past the range's end, where r² ≥ h² too) w is +0, and so is
@@ -501,9 +505,11 @@ fn force_part<V: Vector, P: Lanes, const K: usize>(
             let mut ok = [s.lt(zero, zero); K];
             let mut any = false;
             for k in 0..K {
+                // The candidate minus the particle (see density_part), so the pressure term
+                // below subtracts.
                 for d in 0..V::DIM {
-                    dx[k][d] = s.sub(xi[k][d], xs[d]);
-                    r2[k] = s.mul_add(dx[k][d], dx[k][d], r2[k]);
+                    dx[k][d] = s.sub(xs[d], xi[k][d]);
+                    r2[k] = if d == 0 { s.mul(dx[k][d], dx[k][d]) } else { s.mul_add(dx[k][d], dx[k][d], r2[k]) };
                 }
                 // r2 > 0 skips the particle itself (and exact duplicates, whose direction is
                 // undefined); lanes past the range's end lie beyond h.
@@ -529,7 +535,7 @@ fn force_part<V: Vector, P: Lanes, const K: usize>(
                     let fp = s.mul(s.mul_add(pi[k], vol, pvol), s.div(s.mul(q, q), r));
                     let fv = s.mul(s.mul_add(mui[k], vol, mvol), q);
                     for d in 0..V::DIM {
-                        acc[k][d] = s.mul_add(fp, dx[k][d], acc[k][d]);
+                        acc[k][d] = s.neg_mul_add(fp, dx[k][d], acc[k][d]);
                         acc[k][d] = s.mul_add(fv, s.sub(vs[d], vi[k][d]), acc[k][d]);
                     }
                 }

@@ -48,8 +48,8 @@ pub unsafe trait Lanes: Copy + Send + Sync {
     fn sqrt(self, a: Self::F) -> Self::F;
     /// a · b + c with one rounding.
     fn mul_add(self, a: Self::F, b: Self::F, c: Self::F) -> Self::F;
-    /// c − a · b with one rounding: `mul_add(a, −b, c)`, bit for bit.
-    fn neg_mul_add(self, a: Self::F, b: Self::F, c: Self::F) -> Self::F;
+    /// −a (the sign flipped, exactly).
+    fn neg(self, a: Self::F) -> Self::F;
     fn lt(self, a: Self::F, b: Self::F) -> Self::M;
     fn and(self, a: Self::M, b: Self::M) -> Self::M;
     /// `a < b` in the lanes of `m` (unset elsewhere): `and(m, lt(a, b))`, which AVX-512 does
@@ -138,8 +138,8 @@ unsafe impl Lanes for Portable {
         std::array::from_fn(|l| a[l].mul_add(b[l], c[l]))
     }
     #[inline(always)]
-    fn neg_mul_add(self, a: Self::F, b: Self::F, c: Self::F) -> Self::F {
-        std::array::from_fn(|l| (-a[l]).mul_add(b[l], c[l]))
+    fn neg(self, a: Self::F) -> Self::F {
+        a.map(|x| -x)
     }
     #[inline(always)]
     fn lt(self, a: Self::F, b: Self::F) -> Self::M {
@@ -256,8 +256,8 @@ mod x86 {
             unsafe { _mm512_fmadd_ps(a, b, c) }
         }
         #[inline(always)]
-        fn neg_mul_add(self, a: Self::F, b: Self::F, c: Self::F) -> Self::F {
-            unsafe { _mm512_fnmadd_ps(a, b, c) }
+        fn neg(self, a: Self::F) -> Self::F {
+            unsafe { _mm512_xor_ps(a, _mm512_set1_ps(-0.0)) }
         }
         #[inline(always)]
         fn lt(self, a: Self::F, b: Self::F) -> Self::M {
@@ -377,9 +377,9 @@ mod x86 {
             Pair(h.mul_add(a.0, b.0, c.0), h.mul_add(a.1, b.1, c.1))
         }
         #[inline(always)]
-        fn neg_mul_add(self, a: Self::F, b: Self::F, c: Self::F) -> Self::F {
+        fn neg(self, a: Self::F) -> Self::F {
             let h = self.part();
-            Pair(h.neg_mul_add(a.0, b.0, c.0), h.neg_mul_add(a.1, b.1, c.1))
+            Pair(h.neg(a.0), h.neg(a.1))
         }
         #[inline(always)]
         fn lt(self, a: Self::F, b: Self::F) -> Self::M {
@@ -474,8 +474,8 @@ mod x86 {
             unsafe { _mm256_fmadd_ps(a, b, c) }
         }
         #[inline(always)]
-        fn neg_mul_add(self, a: Self::F, b: Self::F, c: Self::F) -> Self::F {
-            unsafe { _mm256_fnmadd_ps(a, b, c) }
+        fn neg(self, a: Self::F) -> Self::F {
+            unsafe { _mm256_xor_ps(a, _mm256_set1_ps(-0.0)) }
         }
         #[inline(always)]
         fn lt(self, a: Self::F, b: Self::F) -> Self::M {
@@ -603,11 +603,9 @@ mod tests {
             assert!(!s.any(s.lt(x, s.splat(-100.0))));
             assert!(s.any(s.first(1)));
             assert_eq!(s.sum(s.add(x, s.splat(1.0))).to_bits(), p.sum(p.add(px, p.splat(1.0))).to_bits());
-            assert_eq!(s.sum(s.neg_mul_add(x, y, x)).to_bits(), p.sum(p.neg_mul_add(px, py, px)).to_bits());
-            assert_eq!(
-                s.sum(s.neg_mul_add(x, s.sub(x, y), y)).to_bits(),
-                s.sum(s.mul_add(x, s.sub(y, x), y)).to_bits()
-            );
+            assert_eq!(s.sum(s.neg(x)).to_bits(), p.sum(p.neg(px)).to_bits());
+            // The force loop relies on x + (−y) being x − y, bit for bit.
+            assert_eq!(s.sum(s.add(x, s.neg(y))).to_bits(), s.sum(s.sub(x, y)).to_bits());
             assert_eq!(s.sum(s.select(s.lt(x, y), x, y)).to_bits(), p.sum(p.select(p.lt(px, py), px, py)).to_bits());
             assert_eq!(
                 s.sum(s.max(s.sub(x, y), s.splat(0.0))).to_bits(),

@@ -495,20 +495,21 @@ fn force_part<V: Vector, P: Lanes, const K: usize>(
         let mut c = start as usize + offset;
         while c < end as usize {
             let valid = s.first(end - c as u32);
-            let mut xs = [zero; 3];
+            // The candidates' coordinates negated, so that xi − xs is xi + (−xs): the same
+            // bits, and the particle's (spilled) coordinate may then be a memory operand.
+            let mut nxs = [zero; 3];
             for d in 0..V::DIM {
                 // SAFETY: c < end <= len, and every array holds len + LANES >= c + WIDTH values.
-                xs[d] = s.select(valid, unsafe { s.load(x[d], c) }, far);
+                nxs[d] = s.neg(s.select(valid, unsafe { s.load(x[d], c) }, far));
             }
             let mut dx = [[zero; 3]; K];
             let mut r2 = [zero; K];
             let mut ok = [s.lt(zero, zero); K];
             let mut any = false;
             for k in 0..K {
-                // The candidate minus the particle (see density_part), so the pressure term
-                // below subtracts.
                 for d in 0..V::DIM {
-                    dx[k][d] = s.sub(xs[d], xi[k][d]);
+                    dx[k][d] = s.add(xi[k][d], nxs[d]);
+                    // fma(t, t, +0) would round the same.
                     r2[k] = if d == 0 { s.mul(dx[k][d], dx[k][d]) } else { s.mul_add(dx[k][d], dx[k][d], r2[k]) };
                 }
                 // r2 > 0 skips the particle itself (and exact duplicates, whose direction is
@@ -535,7 +536,7 @@ fn force_part<V: Vector, P: Lanes, const K: usize>(
                     let fp = s.mul(s.mul_add(pi[k], vol, pvol), s.div(s.mul(q, q), r));
                     let fv = s.mul(s.mul_add(mui[k], vol, mvol), q);
                     for d in 0..V::DIM {
-                        acc[k][d] = s.neg_mul_add(fp, dx[k][d], acc[k][d]);
+                        acc[k][d] = s.mul_add(fp, dx[k][d], acc[k][d]);
                         acc[k][d] = s.mul_add(fv, s.sub(vs[d], vi[k][d]), acc[k][d]);
                     }
                 }

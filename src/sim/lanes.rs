@@ -71,16 +71,12 @@ pub unsafe trait Lanes: Copy + Send + Sync {
     fn sum(self, a: Self::F) -> f32;
 }
 
-/// Lane l holds l: compared with a count, it masks a partial chunk.
-const IOTA: [f32; LANES] = {
-    let mut a = [0.0; LANES];
-    let mut l = 0;
-    while l < LANES {
-        a[l] = l as f32;
-        l += 1;
-    }
-    a
-};
+/// Eight lanes of all ones, then eight of zeros: the eight from `8 − n` are AVX2's mask of
+/// the first `n` lanes (one load, where a compare with a lane index took a conversion, a
+/// broadcast and a compare).
+#[cfg(target_arch = "x86_64")]
+static FIRST_MASKS: [u32; 16] =
+    [u32::MAX, u32::MAX, u32::MAX, u32::MAX, u32::MAX, u32::MAX, u32::MAX, u32::MAX, 0, 0, 0, 0, 0, 0, 0, 0];
 
 /// Plain Rust, any CPU.
 #[derive(Clone, Copy, Debug, Default)]
@@ -189,7 +185,7 @@ pub use x86::{Avx2, Avx512};
 mod x86 {
     use std::arch::x86_64::*;
 
-    use super::{IOTA, LANES, Lanes};
+    use super::{FIRST_MASKS, LANES, Lanes};
 
     /// AVX-512 F/VL/DQ/BW with FMA: one zmm register, masks in k registers.
     #[derive(Clone, Copy, Debug)]
@@ -504,10 +500,8 @@ mod x86 {
         }
         #[inline(always)]
         fn first(self, n: u32) -> Self::M {
-            unsafe {
-                let n = _mm256_set1_ps(n.min(8) as f32);
-                _mm256_cmp_ps::<_CMP_LT_OQ>(_mm256_loadu_ps(IOTA.as_ptr()), n)
-            }
+            // SAFETY: 8 − min(n, 8) + 8 <= 16 values.
+            unsafe { _mm256_loadu_ps(FIRST_MASKS.as_ptr().add(8 - n.min(8) as usize).cast()) }
         }
         /// (l0 + l4) + … : the tail of the 16-lane tree.
         #[inline(always)]

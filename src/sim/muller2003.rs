@@ -528,12 +528,20 @@ fn force_part<V: Vector, P: Lanes, const K: usize>(
                     // SAFETY: as above.
                     vs[d] = unsafe { s.load(v[d], c) };
                 }
+                // r = h outside the support makes q, and both terms, exact zeros (±0, which
+                // leave the sums' bits as they are): no mask on the terms.
+                let mut r = [zero; K];
                 for k in 0..K {
-                    // r = h outside the support makes q, and both terms, exact zeros (±0,
-                    // which leave the sums' bits as they are): no mask on the terms.
-                    let r = s.select(ok[k], s.sqrt(r2[k]), h);
-                    let q = s.sub(h, r);
-                    let fp = s.mul(s.mul_add(pi[k], vol, pvol), s.div(s.mul(q, q), r));
+                    r[k] = s.select(ok[k], s.sqrt(r2[k]), h);
+                }
+                let mut t = [zero; K];
+                for k in 0..K {
+                    let q = s.sub(h, r[k]);
+                    t[k] = s.div(s.mul(q, q), r[k]);
+                }
+                for k in 0..K {
+                    let q = s.sub(h, r[k]);
+                    let fp = s.mul(s.mul_add(pi[k], vol, pvol), t[k]);
                     let fv = s.mul(s.mul_add(mui[k], vol, mvol), q);
                     for d in 0..V::DIM {
                         acc[k][d] = s.mul_add(fp, dx[k][d], acc[k][d]);

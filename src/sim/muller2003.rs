@@ -534,15 +534,14 @@ fn force_part<V: Vector, P: Lanes, const K: usize>(
                 for k in 0..K {
                     r[k] = s.select(ok[k], s.sqrt(r2[k]), h);
                 }
-                let mut t = [zero; K];
+                let (mut q, mut t) = ([zero; K], [zero; K]);
                 for k in 0..K {
-                    let q = s.sub(h, r[k]);
-                    t[k] = s.div(s.mul(q, q), r[k]);
+                    q[k] = s.sub(h, r[k]);
+                    t[k] = s.div(s.mul(q[k], q[k]), r[k]);
                 }
                 for k in 0..K {
-                    let q = s.sub(h, r[k]);
                     let fp = s.mul(s.mul_add(pi[k], vol, pvol), t[k]);
-                    let fv = s.mul(s.mul_add(mui[k], vol, mvol), q);
+                    let fv = s.mul(s.mul_add(mui[k], vol, mvol), q[k]);
                     for d in 0..V::DIM {
                         acc[k][d] = s.mul_add(fp, dx[k][d], acc[k][d]);
                         acc[k][d] = s.mul_add(fv, s.sub(vs[d], vi[k][d]), acc[k][d]);

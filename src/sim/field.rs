@@ -29,11 +29,7 @@ impl<V: Vector> NodeGrid<V> {
     pub fn node(&self, i: usize) -> V {
         let [nx, ny, _] = self.dims;
         let idx = [i % nx, (i / nx) % ny, i / (nx * ny)];
-        let mut p = [0.0f32; 3];
-        for d in 0..V::DIM {
-            p[d] = self.origin.axis(d) + idx[d] as f32 * self.cell;
-        }
-        V::from_xyz(p)
+        V::from_fn(|d| self.origin.axis(d) + idx[d] as f32 * self.cell)
     }
 }
 

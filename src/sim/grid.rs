@@ -389,13 +389,7 @@ impl<V: Vector> Grid<V> {
 
 /// Bounding box of the first `n` points of `x`.
 pub fn bounds<V: Vector>(x: [&[f32]; 3], n: usize) -> (V, V) {
-    let point = |i: usize| {
-        let mut p = [0.0f32; 3];
-        for d in 0..V::DIM {
-            p[d] = x[d][i];
-        }
-        V::from_xyz(p)
-    };
+    let point = |i: usize| V::from_fn(|d| x[d][i]);
     if n == 0 {
         return (V::ZERO, V::ZERO);
     }

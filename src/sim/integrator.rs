@@ -160,8 +160,8 @@ impl<V: Vector> Block<'_, V> {
         }
         for j in 0..len {
             if !inside[j] {
-                let (mut pv, mut uv) = (vector::<V>(|d| p[d][j]), vector::<V>(|d| u[d][j]));
-                walls.collide(vector(|d| x[d][j]), &mut pv, &mut uv);
+                let (mut pv, mut uv) = (V::from_fn(|d| p[d][j]), V::from_fn(|d| u[d][j]));
+                walls.collide(V::from_fn(|d| x[d][j]), &mut pv, &mut uv);
                 let (pj, uj) = (pv.to_xyz(), uv.to_xyz());
                 for d in 0..V::DIM {
                     (p[d][j], u[d][j]) = (pj[d], uj[d]);
@@ -215,7 +215,7 @@ impl<V: Vector> Block<'_, V> {
         let fast = below.iter().all(|&b| b);
         if report.blowup.is_none() && !(fast && finite) {
             report.blowup = (0..len).find_map(|j| {
-                let (pv, uv) = (vector::<V>(|d| p[d][j]), vector::<V>(|d| u[d][j]));
+                let (pv, uv) = (V::from_fn(|d| p[d][j]), V::from_fn(|d| u[d][j]));
                 let slot = first + j;
                 if !uv.is_finite() {
                     Some(Blowup { slot, quantity: "velocity", value: uv.length() })
@@ -229,12 +229,6 @@ impl<V: Vector> Block<'_, V> {
             });
         }
     }
-}
-
-/// The vector whose components are `component(d)` for the axes of `V`.
-#[inline(always)]
-fn vector<V: Vector>(component: impl Fn(usize) -> f32) -> V {
-    V::from_xyz(std::array::from_fn(|d| if d < V::DIM { component(d) } else { 0.0 }))
 }
 
 /// The velocity at the current time. Leap-frog stores v^{t−½}: half of the last step's kick

@@ -313,11 +313,7 @@ pub struct ParticleView<'a, V: Vector> {
 
 #[inline(always)]
 fn gather<V: Vector>(c: &[&[f32]; 3], i: usize) -> V {
-    let mut p = [0.0f32; 3];
-    for d in 0..V::DIM {
-        p[d] = c[d][i];
-    }
-    V::from_xyz(p)
+    V::from_fn(|d| c[d][i])
 }
 
 impl<V: Vector> ParticleView<'_, V> {

@@ -47,6 +47,12 @@ pub trait Vector:
     }
     /// Takes the first `DIM` components; the scene stores every vector with z = 0 in 2D.
     fn from_xyz(xyz: [f32; 3]) -> Self;
+    /// The vector whose components are `component(d)` for the axes `d < DIM` (component
+    /// arrays read one particle at a time).
+    #[inline(always)]
+    fn from_fn(component: impl Fn(usize) -> f32) -> Self {
+        Self::from_xyz(std::array::from_fn(|d| if d < Self::DIM { component(d) } else { 0.0 }))
+    }
     /// Pads with z = 0 in 2D, so the renderer and the dumps see one shape.
     fn to_xyz(self) -> [f32; 3];
 }

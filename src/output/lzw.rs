@@ -41,28 +41,43 @@ impl Default for LzwEncoder {
     }
 }
 
-/// Codes packed least significant bit first.
+/// Codes packed least significant bit first. Every code stores the whole accumulator as eight
+/// bytes and moves on by its whole bytes, so no branch depends on where a code ends (the
+/// flush test missed its prediction on about two codes in five).
 struct BitWriter<'a> {
     out: &'a mut Vec<u8>,
+    /// Bytes of `out` written for good; those after it are scratch.
+    len: usize,
     acc: u64,
+    /// Bits in `acc`, fewer than 8 between codes.
     bits: u32,
 }
 
-impl BitWriter<'_> {
+impl<'a> BitWriter<'a> {
+    fn new(out: &'a mut Vec<u8>) -> Self {
+        let len = out.len();
+        Self { out, len, acc: 0, bits: 0 }
+    }
+
     #[inline(always)]
     fn put(&mut self, code: u32, width: u32) {
         self.acc |= u64::from(code) << self.bits;
         self.bits += width;
-        if self.bits >= 32 {
-            self.out.extend_from_slice(&(self.acc as u32).to_le_bytes());
-            self.acc >>= 32;
-            self.bits -= 32;
+        if self.out.len() < self.len + 8 {
+            self.out.resize(2 * self.out.len() + 64, 0);
         }
+        self.out[self.len..self.len + 8].copy_from_slice(&self.acc.to_le_bytes());
+        // At most 7 + 12 bits: one or two whole bytes, or none.
+        let whole = self.bits / 8;
+        self.len += whole as usize;
+        self.acc >>= 8 * whole;
+        self.bits %= 8;
     }
 
     fn finish(self) {
-        let bytes = self.bits.div_ceil(8) as usize;
-        self.out.extend_from_slice(&self.acc.to_le_bytes()[..bytes]);
+        let len = self.len + self.bits.div_ceil(8) as usize;
+        // The last partial byte was stored by the last `put`.
+        self.out.truncate(len);
     }
 }
 
@@ -81,7 +96,7 @@ impl LzwEncoder {
         let clear = 1u32 << MIN_CODE_SIZE;
         let end = clear + 1;
         out.push(MIN_CODE_SIZE as u8);
-        let mut w = BitWriter { out, acc: 0, bits: 0 };
+        let mut w = BitWriter::new(out);
         let mut width = MIN_CODE_SIZE + 1;
         let mut next = end + 1;
         w.put(clear, width);
@@ -172,17 +187,18 @@ impl LzwEncoder {
 }
 
 /// How many of the first `limit` bytes of `data` (at least 1) equal `data[0]`, eight at a time.
+/// Most strings start with a run of a few bytes, found in the first word without a loop.
 #[inline(always)]
 fn run_length(data: &[u8], limit: usize) -> usize {
     let limit = limit.min(data.len());
     let first = data[0];
     let pattern = u64::from_le_bytes([first; 8]);
     let mut k = 1;
-    while k + 8 <= limit {
+    while k + 8 <= data.len() {
         let word = u64::from_le_bytes(data[k..k + 8].try_into().expect("eight bytes"));
         let differ = word ^ pattern;
-        if differ != 0 {
-            return k + (differ.trailing_zeros() / 8) as usize;
+        if differ != 0 || k + 8 >= limit {
+            return (k + (differ.trailing_zeros() / 8) as usize).min(limit);
         }
         k += 8;
     }

@@ -13,7 +13,7 @@ use tiny_skia::{Paint, PathBuilder, Pixmap, Stroke, Transform};
 
 use camera::{Camera, Projected};
 use colour::ColourMap;
-pub use splat::Splatter;
+pub use splat::{Splatter, Threads};
 use splat::{Disc, Style};
 use surface::SurfaceDrawer;
 
@@ -134,7 +134,8 @@ impl Draft {
         }
         fill(&mut rgb, w, self.background);
         composite(&mut rgb, &self.outline);
-        splatter.paint(&mut rgb, w, h, &self.buffers.discs, self.style);
+        // Drawn beside the simulation (the output queue's job): in order.
+        splatter.paint(&mut rgb, w, h, &self.buffers.discs, self.style, Threads::One);
         Image { width: self.width, height: self.height, rgb }
     }
 }
@@ -291,7 +292,7 @@ impl Renderer {
         }
         if self.draw_particles {
             self.make_discs(view, &camera);
-            self.splatter.paint(&mut rgb, w, h, &self.discs, self.style);
+            self.splatter.paint(&mut rgb, w, h, &self.discs, self.style, Threads::Pool);
         }
         Image { width: self.width, height: self.height, rgb }
     }

@@ -84,9 +84,26 @@ impl Bins {
     }
 }
 
+/// How [`Splatter::paint`] spends threads; either way gives the same image.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Threads {
+    /// In parallel bands, when there are discs enough to repay the binning: the step loop
+    /// waits for this frame.
+    Pool,
+    /// In order on this thread, no binning: for frames drawn beside the simulation, which keeps
+    /// the other cores busy. Binning and band jobs cost the dam break's frames a fifth more
+    /// CPU than painting them in order.
+    One,
+}
+
+/// Discs from which [`Threads::Pool`] paints in bands: at 10 000 discs (1024², two threads,
+/// one idle) bands took 0.95 of the in-order time, at 3000 (512²) 1.5 times it.
+const BANDED_FROM: usize = 10_000;
+
 impl Splatter {
     /// Paints `discs` in order over `rgb` (`width × height`, 3 bytes a pixel).
-    pub fn paint(&mut self, rgb: &mut [u8], width: usize, height: usize, discs: &[Disc], style: Style) {
+    pub fn paint(&mut self, rgb: &mut [u8], width: usize, height: usize, discs: &[Disc], style: Style, threads: Threads) {
+        let banded = threads == Threads::Pool && discs.len() >= BANDED_FROM;
         let bands = height.div_ceil(BAND);
         let on_screen = |d: &Disc| -> Option<(f32, f32)> {
             // The reach, and a sixteenth of a pixel for a stamp's snapped centre.
@@ -109,6 +126,12 @@ impl Splatter {
                 None => Placed::OFF,
             }));
             let placed = &self.placed;
+            if !banded {
+                for p in placed.iter().filter(|p| p.stamp != Placed::OFF.stamp) {
+                    stamps.paint(rgb, width, 0, height, p);
+                }
+                return;
+            }
             self.bins.fill(bands, placed.len(), |i| {
                 stamps.rows_covered(&placed[i], height).map(|(y0, y1)| (y0 / BAND, (y1 - 1) / BAND))
             });
@@ -119,6 +142,19 @@ impl Splatter {
                     stamps.paint(rows, width, b * BAND, nrows, &placed[i as usize]);
                 }
             });
+            return;
+        }
+        if style != Style::Flat {
+            self.depth.clear();
+            self.depth.resize(width * height, f32::INFINITY);
+        }
+        if !banded {
+            for d in discs.iter().filter(|d| on_screen(d).is_some()) {
+                match style {
+                    Style::Flat => paint_disc(rgb, width, 0, height, d),
+                    Style::Sphere { light } => paint_sphere(rgb, &mut self.depth, width, 0, height, d, light),
+                }
+            }
             return;
         }
         self.bins.fill(bands, discs.len(), |i| {
@@ -134,8 +170,6 @@ impl Splatter {
                 }
             }),
             Style::Sphere { light } => {
-                self.depth.clear();
-                self.depth.resize(width * height, f32::INFINITY);
                 rgb.par_chunks_mut(BAND * width * 3).zip(self.depth.par_chunks_mut(BAND * width)).enumerate().for_each(
                     |(b, (rows, depth))| {
                         let row0 = b * BAND;
@@ -496,7 +530,7 @@ mod tests {
         let (w, h) = (64, 64);
         let mut img = vec![0u8; w * h * 3];
         let disc = Disc { x: 32.0, y: 30.0, radius: 10.0, rgb: [255, 255, 255], depth: 0.0, world_radius: 0.0 };
-        Splatter::default().paint(&mut img, w, h, &[disc], Style::Flat);
+        Splatter::default().paint(&mut img, w, h, &[disc], Style::Flat, Threads::One);
         let covered: f64 = img.chunks(3).map(|p| f64::from(p[0]) / 255.0).sum();
         let area = std::f64::consts::PI * 100.0;
         // The linear edge ramp integrates to the disc area up to a fraction of a pixel per
@@ -548,7 +582,7 @@ mod tests {
                 };
                 let mut stamped = vec![0u8; w * h * 3];
                 let mut splatter = Splatter::default();
-                splatter.paint(&mut stamped, w, h, &[disc], Style::Flat);
+                splatter.paint(&mut stamped, w, h, &[disc], Style::Flat, Threads::One);
                 assert!(splatter.stamps.is_some(), "radius {radius} is stamped");
                 let mut exact = vec![0u8; w * h * 3];
                 for (b, rows) in exact.chunks_mut(BAND * w * 3).enumerate() {
@@ -576,11 +610,45 @@ mod tests {
             Disc { x: -2.0, y: 39.0, radius: 4.0, rgb: [0, 255, 0], depth: 0.0, world_radius: 0.0 },
             Disc { x: f32::NAN, y: 0.0, radius: 4.0, rgb: [0, 255, 0], depth: 0.0, world_radius: 0.0 },
         ];
-        Splatter::default().paint(&mut img, w, h, &discs, Style::Flat);
+        Splatter::default().paint(&mut img, w, h, &discs, Style::Flat, Threads::Pool);
         let px = |x: usize, y: usize| &img[(y * w + x) * 3..(y * w + x) * 3 + 3];
         assert_eq!(px(20, 15), &[0, 0, 255], "later disc on top, across the band edge at row 16");
         assert_eq!(px(20, 12), &[255, 0, 0]);
         assert_eq!(px(0, 39), &[0, 255, 0], "clipped at the image corner");
+    }
+
+    #[test]
+    fn banded_and_in_order_painting_give_the_same_image() {
+        // Enough discs for bands, scattered over the image and past its edges: stamps (one
+        // radius), exact discs (mixed radii) and depth-tested spheres.
+        let (w, h) = (203usize, 150usize);
+        let mut noise = crate::output::test_noise(7);
+        let mut unit = move || (noise() % 10_000) as f32 / 10_000.0;
+        let mut scatter = |n: usize, radius: &mut dyn FnMut(usize) -> f32| -> Vec<Disc> {
+            (0..n)
+                .map(|i| Disc {
+                    x: unit() * (w as f32 + 20.0) - 10.0,
+                    y: unit() * (h as f32 + 20.0) - 10.0,
+                    radius: radius(i),
+                    rgb: [(i * 37) as u8, (i * 11) as u8, (255 - i % 256) as u8],
+                    depth: unit(),
+                    world_radius: 0.01,
+                })
+                .collect()
+        };
+        let stamped = scatter(BANDED_FROM, &mut |_| 1.7);
+        let mixed = scatter(BANDED_FROM, &mut |i| [0.4, 2.5, 9.0][i % 3]);
+        let light = [-0.45, 0.55, 0.70];
+        for (discs, style) in [(&stamped, Style::Flat), (&mixed, Style::Flat), (&mixed, Style::Sphere { light })] {
+            let paint = |threads| {
+                let mut img = vec![9u8; w * h * 3];
+                Splatter::default().paint(&mut img, w, h, discs, style, threads);
+                img
+            };
+            let banded = paint(Threads::Pool);
+            assert!(banded.iter().any(|&c| c != 9), "{style:?}: something painted");
+            assert!(banded == paint(Threads::One), "{style:?}: in order differs from banded");
+        }
     }
 
     #[test]
@@ -592,7 +660,7 @@ mod tests {
         let near = Disc { x: 16.0, y: 20.0, radius: 8.0, rgb: [0, 0, 255], depth: 1.0, world_radius: 0.1 };
         let far = Disc { x: 24.0, y: 20.0, radius: 8.0, rgb: [255, 0, 0], depth: 2.0, world_radius: 0.1 };
         let light = [-0.5, 0.5, 0.707];
-        Splatter::default().paint(&mut img, w, h, &[near, far], Style::Sphere { light });
+        Splatter::default().paint(&mut img, w, h, &[near, far], Style::Sphere { light }, Threads::One);
         let px = |x: usize, y: usize| &img[(y * w + x) * 3..(y * w + x) * 3 + 3];
         assert!(px(20, 20)[2] > px(20, 20)[0], "the near sphere covers the overlap: {:?}", px(20, 20));
         assert!(px(28, 20)[0] > 0, "the far sphere shows beyond the near one");

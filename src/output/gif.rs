@@ -1,6 +1,12 @@
 //! Animated GIF with one global palette built once, and frames stored as the rectangle that
-//! changed since the last frame (unchanged pixels transparent), so encoding costs little beside
-//! the simulation and files stay small.
+//! changed since the last frame, so encoding costs little beside the simulation and files stay
+//! small.
+//!
+//! Inside the rectangle, unchanged pixels are either transparent or stored as they are,
+//! whichever the last frame suggests: transparency pays where much unchanged detail lies among
+//! the changes (settled spheres), but breaks the runs of background that moving particles
+//! leave between unchanged background into pieces. Stored as they are, the dam break's frames
+//! take 0.87 of the bytes and about 0.94 of the time.
 //!
 //! The palette comes from the colours a frame can hold when the renderer can list them (a colour
 //! map: hues, speed ramp, fluid colours, their depth shades), plus their anti-aliased blends
@@ -50,6 +56,9 @@ pub struct GifWriter {
     fps: f64,
     frames: u64,
     path: PathBuf,
+    /// The background's palette entry, and whether unchanged pixels are stored as they are.
+    background_index: u8,
+    opaque: bool,
 }
 
 impl GifWriter {
@@ -77,6 +86,8 @@ impl GifWriter {
             fps,
             frames: 0,
             path: path.to_owned(),
+            background_index: 0,
+            opaque: true,
         })
     }
 
@@ -88,6 +99,8 @@ impl GifWriter {
             None => neuquant_palette(self.colours.background, &first.rgb),
         };
         self.lut = NearestLut::new(&palette);
+        let [r, g, b] = self.colours.background;
+        self.background_index = self.lut.get(lut_index(r, g, b));
         let mut flat: Vec<u8> = palette.iter().flatten().copied().collect();
         flat.resize(256 * 3, 0);
         let file = self.file.take().expect("started once");
@@ -119,12 +132,33 @@ impl GifWriter {
                 }
                 Some((x0, y0, x1, y1)) => {
                     self.sub.resize((x1 - x0) * (y1 - y0), 0);
+                    // Unchanged pixels other than background, and changed pixels, counted every
+                    // eighth frame (counting took a tenth of the GIF's time).
+                    let (mut kept, mut changed) = (0u64, 0u64);
+                    let (opaque, background) = (self.opaque, self.background_index);
+                    let count = self.frames % 8 == 1;
                     for (dst, y) in self.sub.chunks_exact_mut(x1 - x0).zip(y0..y1) {
                         let row = y * w;
                         let (now, before) = (&self.indices[row + x0..row + x1], &self.previous[row + x0..row + x1]);
-                        for ((d, &i), &p) in dst.iter_mut().zip(now).zip(before) {
-                            *d = if i == p { TRANSPARENT } else { i };
+                        if count {
+                            // Per row in u32 (fewer than 2^16 pixels), so the loop vectorises.
+                            let (k, c) = now.iter().zip(before).fold((0u32, 0u32), |(k, c), (&i, &p)| {
+                                (k + u32::from(i == p && i != background), c + u32::from(i != p))
+                            });
+                            (kept, changed) = (kept + u64::from(k), changed + u64::from(c));
                         }
+                        if opaque {
+                            dst.copy_from_slice(now);
+                        } else {
+                            for ((d, &i), &p) in dst.iter_mut().zip(now).zip(before) {
+                                *d = if i == p { TRANSPARENT } else { i };
+                            }
+                        }
+                    }
+                    frame.transparent = (!opaque).then_some(TRANSPARENT);
+                    if count {
+                        // More changed pixels than kept detail: the runs of background count most.
+                        self.opaque = kept < changed;
                     }
                     (frame.left, frame.top) = (x0 as u16, y0 as u16);
                     (frame.width, frame.height) = ((x1 - x0) as u16, (y1 - y0) as u16);
@@ -358,13 +392,15 @@ mod tests {
 
     #[test]
     fn decoded_frames_are_the_mapped_frames() {
-        // A square moving over a gradient: full first frame, then changed rectangles.
+        // A square moving over a gradient, and one far from it moving a pixel a frame: full
+        // first frame, then changed rectangles holding much unchanged gradient.
         let (w, h) = (64usize, 48usize);
         let image = |k: usize| {
             let mut rgb = vec![0u8; w * h * 3];
             for y in 0..h {
                 for x in 0..w {
-                    let inside = (10 + 7 * k..20 + 7 * k).contains(&x) && (5..25).contains(&y);
+                    let inside = ((10 + 7 * k..20 + 7 * k).contains(&x) && (5..25).contains(&y))
+                        || ((56 - k..60 - k).contains(&x) && (30..34).contains(&y));
                     let c = if inside { [200, 40, 40] } else { [0, (x * 3) as u8, (y * 5) as u8] };
                     rgb[(y * w + x) * 3..(y * w + x) * 3 + 3].copy_from_slice(&c);
                 }
@@ -377,8 +413,8 @@ mod tests {
         let colours = FrameColours { background: [0, 0, 0], drawn: None };
         let mut writer = GifWriter::create(&path, w as u32, h as u32, 30.0, colours).unwrap();
         let mut expected = Vec::new();
-        for k in 0..4 {
-            let frame = image(k.min(2)); // the last frame repeats the one before
+        for k in 0..5 {
+            let frame = image(k.min(3)); // the last frame repeats the one before
             writer.add_frame(&frame).unwrap();
             expected.push(writer.previous.clone());
         }
@@ -387,8 +423,10 @@ mod tests {
         options.set_color_output(gif::ColorOutput::Indexed);
         let mut decoder = options.read_info(std::fs::File::open(&path).unwrap()).unwrap();
         let mut canvas = vec![0u8; w * h];
+        let mut transparency = Vec::new();
         for want in &expected {
             let f = decoder.read_next_frame().unwrap().expect("a frame per image");
+            transparency.push(f.transparent.is_some());
             let (l, t, fw) = (usize::from(f.left), usize::from(f.top), usize::from(f.width));
             for (i, &index) in f.buffer.iter().enumerate() {
                 if f.transparent != Some(index) {
@@ -397,6 +435,9 @@ mod tests {
             }
             assert_eq!(&canvas, want);
         }
+        // Frame 1 stores its rectangle as it is and counts what it kept of the gradient; then
+        // unchanged pixels turn transparent (the last frame is one transparent pixel).
+        assert_eq!(transparency, [false, false, true, true, true]);
         let _ = std::fs::remove_dir_all(&dir);
     }
 

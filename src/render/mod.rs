@@ -13,8 +13,8 @@ use tiny_skia::{Paint, PathBuilder, Pixmap, Stroke, Transform};
 
 use camera::{Camera, Projected};
 use colour::ColourMap;
-pub use splat::{Splatter, Threads};
 use splat::{Disc, Style};
+pub use splat::{Splatter, Threads};
 use surface::SurfaceDrawer;
 
 use crate::output::gif::FrameColours;

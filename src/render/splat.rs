@@ -102,7 +102,15 @@ const BANDED_FROM: usize = 10_000;
 
 impl Splatter {
     /// Paints `discs` in order over `rgb` (`width × height`, 3 bytes a pixel).
-    pub fn paint(&mut self, rgb: &mut [u8], width: usize, height: usize, discs: &[Disc], style: Style, threads: Threads) {
+    pub fn paint(
+        &mut self,
+        rgb: &mut [u8],
+        width: usize,
+        height: usize,
+        discs: &[Disc],
+        style: Style,
+        threads: Threads,
+    ) {
         let banded = threads == Threads::Pool && discs.len() >= BANDED_FROM;
         let bands = height.div_ceil(BAND);
         let on_screen = |d: &Disc| -> Option<(f32, f32)> {

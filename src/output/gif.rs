@@ -3,10 +3,10 @@
 //! small.
 //!
 //! Inside the rectangle, unchanged pixels are either transparent or stored as they are,
-//! whichever the last frame suggests: transparency pays where much unchanged detail lies among
-//! the changes (settled spheres), but breaks the runs of background that moving particles
-//! leave between unchanged background into pieces. Stored as they are, the dam break's frames
-//! take 0.87 of the bytes and about 0.94 of the time.
+//! whichever the last count suggests (every eighth frame): transparency pays where much
+//! unchanged detail lies among the changes (settled spheres), but breaks the runs of
+//! background that moving particles leave between unchanged background into pieces. Stored as
+//! they are, the dam break's frames take 0.87 of the bytes and about 0.97 of the time.
 //!
 //! The palette comes from the colours a frame can hold when the renderer can list them (a colour
 //! map: hues, speed ramp, fluid colours, their depth shades), plus their anti-aliased blends
@@ -133,7 +133,7 @@ impl GifWriter {
                 Some((x0, y0, x1, y1)) => {
                     self.sub.resize((x1 - x0) * (y1 - y0), 0);
                     // Unchanged pixels other than background, and changed pixels, counted every
-                    // eighth frame (counting took a tenth of the GIF's time).
+                    // eighth frame (counting every frame cost about 5 % of the GIF's time).
                     let (mut kept, mut changed) = (0u64, 0u64);
                     let (opaque, background) = (self.opaque, self.background_index);
                     let count = self.frames % 8 == 1;

@@ -91,8 +91,8 @@ pub enum Threads {
     /// waits for this frame.
     Pool,
     /// In order on this thread, no binning: for frames drawn beside the simulation, which keeps
-    /// the other cores busy. Binning and band jobs cost the dam break's frames a fifth more
-    /// CPU than painting them in order.
+    /// the other cores busy. Binning and band jobs cost the dam break's frames about a quarter
+    /// more CPU than painting them in order.
     One,
 }
 
@@ -618,9 +618,11 @@ mod tests {
             Disc { x: -2.0, y: 39.0, radius: 4.0, rgb: [0, 255, 0], depth: 0.0, world_radius: 0.0 },
             Disc { x: f32::NAN, y: 0.0, radius: 4.0, rgb: [0, 255, 0], depth: 0.0, world_radius: 0.0 },
         ];
+        // Four discs paint in order; `banded_and_in_order_painting_give_the_same_image` covers
+        // the bands.
         Splatter::default().paint(&mut img, w, h, &discs, Style::Flat, Threads::Pool);
         let px = |x: usize, y: usize| &img[(y * w + x) * 3..(y * w + x) * 3 + 3];
-        assert_eq!(px(20, 15), &[0, 0, 255], "later disc on top, across the band edge at row 16");
+        assert_eq!(px(20, 15), &[0, 0, 255], "later disc on top");
         assert_eq!(px(20, 12), &[255, 0, 0]);
         assert_eq!(px(0, 39), &[0, 255, 0], "clipped at the image corner");
     }

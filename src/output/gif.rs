@@ -56,8 +56,7 @@ pub struct GifWriter {
     fps: f64,
     frames: u64,
     path: PathBuf,
-    /// The background's palette entry, and whether unchanged pixels are stored as they are.
-    background_index: u8,
+    /// Whether unchanged pixels are stored as they are.
     opaque: bool,
 }
 
@@ -86,7 +85,6 @@ impl GifWriter {
             fps,
             frames: 0,
             path: path.to_owned(),
-            background_index: 0,
             opaque: true,
         })
     }
@@ -99,8 +97,6 @@ impl GifWriter {
             None => neuquant_palette(self.colours.background, &first.rgb),
         };
         self.lut = NearestLut::new(&palette);
-        let [r, g, b] = self.colours.background;
-        self.background_index = self.lut.get(lut_index(r, g, b));
         let mut flat: Vec<u8> = palette.iter().flatten().copied().collect();
         flat.resize(256 * 3, 0);
         let file = self.file.take().expect("started once");
@@ -116,7 +112,7 @@ impl GifWriter {
             self.start(image)?;
         }
         self.indices.resize(image.rgb.len() / 3, 0);
-        map_pixels(&mut self.lut, self.colours.background, &image.rgb, &mut self.indices);
+        let background = map_pixels(&mut self.lut, self.colours.background, &image.rgb, &mut self.indices);
         let (w, h) = (usize::from(self.width), usize::from(self.height));
         let mut frame = gif::Frame { transparent: Some(TRANSPARENT), ..gif::Frame::default() };
         self.lzw_out.clear();
@@ -135,7 +131,7 @@ impl GifWriter {
                     // Unchanged pixels other than background, and changed pixels, counted every
                     // eighth frame (counting every frame cost about 5 % of the GIF's time).
                     let (mut kept, mut changed) = (0u64, 0u64);
-                    let (opaque, background) = (self.opaque, self.background_index);
+                    let opaque = self.opaque;
                     let count = self.frames % 8 == 1;
                     for (dst, y) in self.sub.chunks_exact_mut(x1 - x0).zip(y0..y1) {
                         let row = y * w;
@@ -263,8 +259,8 @@ fn neuquant_palette(background: Rgb, rgb: &[u8]) -> Vec<Rgb> {
 
 /// Maps RGB pixels to palette entries. Background pixels, most of a frame, are taken eight at
 /// a time by comparing 24 bytes with eight background pixels; they get the entry the lookup
-/// would give them.
-fn map_pixels(lut: &mut NearestLut, background: Rgb, rgb: &[u8], indices: &mut [u8]) {
+/// would give them. Returns the background's entry.
+fn map_pixels(lut: &mut NearestLut, background: Rgb, rgb: &[u8], indices: &mut [u8]) -> u8 {
     let mut lookup = |p: &[u8]| lut.get(lut_index(p[0], p[1], p[2]));
     let background_index = lookup(&background);
     let pattern: [u8; 24] = std::array::from_fn(|k| background[k % 3]);
@@ -282,6 +278,7 @@ fn map_pixels(lut: &mut NearestLut, background: Rgb, rgb: &[u8], indices: &mut [
     for (d, p) in dst_rest.iter_mut().zip(rest.as_chunks::<3>().0) {
         *d = lookup(p);
     }
+    background_index
 }
 
 /// Cells of the colour lookup table: 5 bits per channel.

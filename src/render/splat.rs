@@ -609,7 +609,7 @@ mod tests {
     }
 
     #[test]
-    fn discs_crossing_bands_and_edges_paint_in_order() {
+    fn later_discs_paint_over_earlier_ones_and_clip_at_the_edges() {
         let (w, h) = (40, 40);
         let mut img = vec![0u8; w * h * 3];
         let discs = [
@@ -618,8 +618,8 @@ mod tests {
             Disc { x: -2.0, y: 39.0, radius: 4.0, rgb: [0, 255, 0], depth: 0.0, world_radius: 0.0 },
             Disc { x: f32::NAN, y: 0.0, radius: 4.0, rgb: [0, 255, 0], depth: 0.0, world_radius: 0.0 },
         ];
-        // Four discs paint in order; `banded_and_in_order_painting_give_the_same_image` covers
-        // the bands.
+        // Four discs, too few for bands: they paint in order; the bands are covered by
+        // `banded_and_in_order_painting_give_the_same_image`.
         Splatter::default().paint(&mut img, w, h, &discs, Style::Flat, Threads::Pool);
         let px = |x: usize, y: usize| &img[(y * w + x) * 3..(y * w + x) * 3 + 3];
         assert_eq!(px(20, 15), &[0, 0, 255], "later disc on top");

@@ -121,8 +121,19 @@ impl Draft {
     pub fn draw(&mut self, splatter: &mut Splatter, buffer: Option<Vec<u8>>) -> Image {
         let (w, h) = (self.width as usize, self.height as usize);
         let mut rgb = buffer.filter(|b| b.len() == w * h * 3).unwrap_or_else(|| vec![0; w * h * 3]);
+        fill(&mut rgb, w, self.background);
+        composite(&mut rgb, &self.outline);
         if let Some((camera, colours, radius)) = &self.make {
             let c = &self.buffers.copied;
+            // A 2D camera is orthographic: every disc has the radius of the scale at the centre.
+            if self.style == Style::Flat
+                && splatter.paint_flat_by_id(&mut rgb, (w, h), radius * camera.scale_at_centre(), &c.ids, |i| {
+                    let p = camera.project([c.x[i], c.y[i], 0.0])?;
+                    Some((p.x, p.y, colours.colour_of(c.densities[i], c.fluids[i], c.ids[i])))
+                })
+            {
+                return Image { width: self.width, height: self.height, rgb };
+            }
             discs_by_id(
                 &mut self.buffers.discs,
                 &c.ids,
@@ -132,8 +143,6 @@ impl Draft {
                 |i| colours.colour_of(c.densities[i], c.fluids[i], c.ids[i]),
             );
         }
-        fill(&mut rgb, w, self.background);
-        composite(&mut rgb, &self.outline);
         // Drawn beside the simulation (the output queue's job): in order.
         splatter.paint(&mut rgb, w, h, &self.buffers.discs, self.style, Threads::One);
         Image { width: self.width, height: self.height, rgb }

@@ -101,6 +101,36 @@ pub enum Threads {
 const BANDED_FROM: usize = 10_000;
 
 impl Splatter {
+    /// Paints, in one thread, flat discs of one radius (pixels) given in slot order: slot `i`
+    /// is painted `ids[i]`-th (the ids are `0..n`, each once), at `disc(i)` (centre, colour;
+    /// `None`: not drawn). The same image as [`Self::paint`] of the discs in id order, without
+    /// making them: each is placed as its stamp straight away. `false` (nothing painted) when
+    /// the radius is too large for stamps.
+    pub fn paint_flat_by_id(
+        &mut self,
+        rgb: &mut [u8],
+        (width, height): (usize, usize),
+        radius: f32,
+        ids: &[u32],
+        disc: impl Fn(usize) -> Option<(f32, f32, Rgb)>,
+    ) -> bool {
+        let Some(stamps) = Stamps::cached(&mut self.stamps, radius) else { return false };
+        self.placed.clear();
+        self.placed.resize(ids.len(), Placed::OFF);
+        for (i, &id) in ids.iter().enumerate() {
+            if let Some((x, y, rgb)) = disc(i) {
+                let d = Disc { x, y, radius, rgb, depth: 0.0, world_radius: 0.0 };
+                if on_screen(&d, width, height).is_some() {
+                    self.placed[id as usize] = stamps.place(&d);
+                }
+            }
+        }
+        for p in self.placed.iter().filter(|p| p.stamp != Placed::OFF.stamp) {
+            stamps.paint(rgb, width, 0, height, p);
+        }
+        true
+    }
+
     /// Paints `discs` in order over `rgb` (`width × height`, 3 bytes a pixel).
     pub fn paint(
         &mut self,
@@ -113,14 +143,7 @@ impl Splatter {
     ) {
         let banded = threads == Threads::Pool && discs.len() >= BANDED_FROM;
         let bands = height.div_ceil(BAND);
-        let on_screen = |d: &Disc| -> Option<(f32, f32)> {
-            // The reach, and a sixteenth of a pixel for a stamp's snapped centre.
-            let r = d.radius.max(0.5) + 0.5 + 1.0 / SUBPIXEL as f32;
-            let (y0, y1) = (d.y - r, d.y + r);
-            let (x0, x1) = (d.x - r, d.x + r);
-            // Off screen, or NaN.
-            (y1 >= 0.0 && y0 < height as f32 && x1 >= 0.0 && x0 < width as f32).then_some((y0, y1))
-        };
+        let on_screen = |d: &Disc| on_screen(d, width, height);
         if style == Style::Flat
             && let Some(first) = discs.first()
             && discs.iter().all(|d| d.radius.to_bits() == first.radius.to_bits())
@@ -190,6 +213,17 @@ impl Splatter {
             }
         }
     }
+}
+
+/// The rows `y0, y1` (fractional) a disc's reach spans, if it reaches the image: a NaN disc
+/// does not.
+#[inline(always)]
+fn on_screen(d: &Disc, width: usize, height: usize) -> Option<(f32, f32)> {
+    // The reach, and a sixteenth of a pixel for a stamp's snapped centre.
+    let r = d.radius.max(0.5) + 0.5 + 1.0 / SUBPIXEL as f32;
+    let (y0, y1) = (d.y - r, d.y + r);
+    let (x0, x1) = (d.x - r, d.x + r);
+    (y1 >= 0.0 && y0 < height as f32 && x1 >= 0.0 && x0 < width as f32).then_some((y0, y1))
 }
 
 /// ⌊x⌋ for x ≥ 0 without a libm call (baseline x86-64 has no rounding instruction).
@@ -625,6 +659,45 @@ mod tests {
         assert_eq!(px(20, 15), &[0, 0, 255], "later disc on top");
         assert_eq!(px(20, 12), &[255, 0, 0]);
         assert_eq!(px(0, 39), &[0, 255, 0], "clipped at the image corner");
+    }
+
+    #[test]
+    fn discs_placed_by_id_paint_as_the_discs_in_id_order() {
+        // Slots in a shuffled order of ids, some centres off the image and one NaN: the stamps
+        // must land in id order, as `paint` draws the discs sorted by id.
+        let (w, h) = (97usize, 64usize);
+        let mut noise = crate::output::test_noise(5);
+        let n = 600;
+        let mut ids: Vec<u32> = (0..n as u32).collect();
+        for k in (1..n).rev() {
+            ids.swap(k, noise() as usize % (k + 1));
+        }
+        let centre = |i: usize| -> Option<(f32, f32, Rgb)> {
+            match i {
+                3 => None,
+                7 => Some((f32::NAN, 5.0, [1, 2, 3])),
+                _ => Some((
+                    (i * 7919 % 1000) as f32 / 1000.0 * (w as f32 + 16.0) - 8.0,
+                    (i * 104_729 % 1000) as f32 / 1000.0 * (h as f32 + 16.0) - 8.0,
+                    [(i * 37) as u8, (i * 11) as u8, (255 - i % 256) as u8],
+                )),
+            }
+        };
+        let radius = 2.3;
+        let mut by_id = vec![9u8; w * h * 3];
+        assert!(Splatter::default().paint_flat_by_id(&mut by_id, (w, h), radius, &ids, centre));
+        let mut discs = vec![Disc { x: f32::NAN, y: f32::NAN, radius, rgb: [0; 3], depth: 0.0, world_radius: 0.0 }; n];
+        for (i, &id) in ids.iter().enumerate() {
+            if let Some((x, y, rgb)) = centre(i) {
+                discs[id as usize] = Disc { x, y, radius, rgb, depth: 0.0, world_radius: 0.0 };
+            }
+        }
+        let mut in_order = vec![9u8; w * h * 3];
+        Splatter::default().paint(&mut in_order, w, h, &discs, Style::Flat, Threads::One);
+        assert!(in_order.iter().any(|&c| c != 9), "something painted");
+        assert!(by_id == in_order, "placing by id differs from painting in id order");
+        // A radius too large for stamps is left to `paint`.
+        assert!(!Splatter::default().paint_flat_by_id(&mut by_id, (w, h), 40.0, &ids, centre));
     }
 
     #[test]

@@ -102,6 +102,10 @@ struct ValidateArgs {
     /// Run it at this resolution (a/dx for the dam break, H/dx for a column).
     #[arg(long, value_name = "L/DX")]
     resolution: Option<f64>,
+    /// Take adaptive steps at this CFL number (0.01 to 1), as `[time] adaptive = true, cfl = C`
+    /// would: the benchmark's `isph cfl=0.08` rows are `--solver isph --cfl 0.08`.
+    #[arg(long, value_name = "C")]
+    cfl: Option<f32>,
 }
 
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
@@ -249,6 +253,12 @@ fn validate(args: ValidateArgs) -> Result<()> {
         }
         scene = validation::at_resolution(&scene, kind, r)
             .context("--resolution needs a scene whose first block is placed by spacing")?;
+    }
+    if let Some(c) = args.cfl {
+        if !(c.is_finite() && (0.01..=1.0).contains(&c)) {
+            bail!("--cfl: {c} is outside 0.01 to 1");
+        }
+        scene.time.adaptive = Some(c);
     }
     scene.render.frames = false;
     let run = validation::run(&scene, kind);

@@ -146,6 +146,21 @@ fn validate_scores_a_validation_scene_and_refuses_what_it_cannot_score() {
     let o = liquidlight(root, &["validate", "falling_block_3d"]);
     assert_eq!(o.status.code(), Some(1));
     assert!(stderr(&o).contains("give --case"), "{}", stderr(&o));
+    // --cfl sets the adaptive steps: a fifth of the CFL number takes more of them.
+    let steps = |cfl: &str| {
+        let args = ["validate", "validation/hydrostatic_2d", "--resolution", "10", "--solver", "isph", "--cfl", cfl];
+        let o = liquidlight(root, &args);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let out = stdout(&o);
+        let words: Vec<&str> = out.split_whitespace().collect();
+        let at = words.iter().position(|w| w.starts_with("steps")).expect("a step count");
+        words[at - 1].parse::<u64>().expect("steps are a number")
+    };
+    let (coarse, fine) = (steps("0.4"), steps("0.08"));
+    assert!(fine > 3 * coarse, "{fine} steps at CFL 0.08, {coarse} at 0.4");
+    let o = liquidlight(root, &["validate", "validation/hydrostatic_2d", "--cfl", "2"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("--cfl: 2 is outside 0.01 to 1"), "{}", stderr(&o));
 }
 
 #[test]

@@ -11,6 +11,7 @@
 const SLOT_BITS: u32 = 14;
 const EMPTY: u32 = u32::MAX;
 const MAX_CODE: u32 = 4095;
+const NO_STEP: u32 = u32::MAX;
 /// Longest run string (one byte repeated) indexed per byte value.
 const RUN_CAP: usize = 256;
 
@@ -29,6 +30,12 @@ pub struct LzwEncoder {
     /// `(byte + 1) << 12 | code` (0: none). Image rows repeat their colour sequences, so this
     /// often answers without the hash probe, whose latency bounds the encoder.
     child: Vec<u32>,
+    /// `child2[prefix]`: the string two bytes on from `prefix` last walked through the table,
+    /// as `((byte₁ << 8 | byte₂) + 1) << 12 | code`: two steps of the greedy walk in one load
+    /// (every string's prefixes are in the table, so the walk would have gone the same way).
+    /// Rendered rows repeat short colour sequences (a disc's edge, its colour, the edge): this
+    /// took the dam break's LZW from 0.055 to 0.052 s.
+    child2: Vec<u32>,
 }
 
 impl Default for LzwEncoder {
@@ -37,7 +44,13 @@ impl Default for LzwEncoder {
         for b in 0..256 {
             runs[b * RUN_CAP] = b as u16;
         }
-        Self { slots: vec![EMPTY; 1 << SLOT_BITS], runs, run_len: [1; 256], child: vec![0; MAX_CODE as usize + 1] }
+        Self {
+            slots: vec![EMPTY; 1 << SLOT_BITS],
+            runs,
+            run_len: [1; 256],
+            child: vec![0; MAX_CODE as usize + 1],
+            child2: vec![0; MAX_CODE as usize + 1],
+        }
     }
 }
 
@@ -87,6 +100,17 @@ impl LzwEncoder {
         self.slots.fill(EMPTY);
         self.run_len = [1; 256];
         self.child.fill(0);
+        self.child2.fill(0);
+    }
+
+    /// After a one-byte step to `code` on `byte` that followed the step `back`, notes both as
+    /// one two-byte step.
+    #[inline(always)]
+    fn pair_step(&mut self, back: u32, byte: u8, code: u32) {
+        if back != NO_STEP {
+            let (from, first) = (back >> 8, back & 0xff);
+            self.child2[from as usize] = ((first << 8 | u32::from(byte)) + 1) << 12 | code;
+        }
     }
 
     /// Appends the minimum code size (8) and the LZW code stream of `data` to `out`: the
@@ -119,12 +143,27 @@ impl LzwEncoder {
             prefix = u32::from(self.runs[b * RUN_CAP + k - 1]);
             run = k;
             i += k;
+            // The last one-byte step of this string, `prefix << 8 | byte` (`NO_STEP`: none).
+            let mut back = NO_STEP;
             while i < data.len() {
+                if i + 1 < data.len() {
+                    let tag2 = (u32::from(data[i]) << 8 | u32::from(data[i + 1])) + 1;
+                    let c2 = self.child2[prefix as usize];
+                    if c2 >> 12 == tag2 {
+                        prefix = c2 & 0xfff;
+                        run = 0;
+                        i += 2;
+                        back = NO_STEP;
+                        continue;
+                    }
+                }
                 let byte = data[i];
                 // The cache's tag for this byte: 0 means an empty entry.
                 let tag = u32::from(byte) + 1;
                 let cached = self.child[prefix as usize];
                 if cached >> 12 == tag {
+                    self.pair_step(back, byte, cached & 0xfff);
+                    back = prefix << 8 | u32::from(byte);
                     prefix = cached & 0xfff;
                     run = 0;
                     i += 1;
@@ -146,6 +185,8 @@ impl LzwEncoder {
                     // The string extends a known one, and is no longer an indexed run: the
                     // jump took the longest run the index has (or the run ended there).
                     self.child[prefix as usize] = tag << 12 | code;
+                    self.pair_step(back, byte, code);
+                    back = prefix << 8 | u32::from(byte);
                     prefix = code;
                     run = 0;
                     i += 1;

@@ -105,6 +105,25 @@ impl Camera {
         }
     }
 
+    /// The screen positions of points (xs[i], ys[i]) of the plane z = 0 through an orthographic
+    /// camera (2D), into `sx` and `sy`: [`Self::project`]'s arithmetic, bit for bit, in a loop
+    /// the compiler vectorises.
+    pub fn project_plane(&self, xs: &[f32], ys: &[f32], sx: &mut Vec<f32>, sy: &mut Vec<f32>) {
+        debug_assert!(!self.perspective, "2D cameras are orthographic");
+        let (c, r, u) = (self.centre, self.right, self.up);
+        // Vec3::dot's order: (x·x′ + y·y′) + z·z′, with z = 0 − centre.z.
+        let qz = 0.0 - c.z;
+        let (rz, uz) = (qz * r.z, qz * u.z);
+        sx.clear();
+        sy.clear();
+        sx.extend(
+            xs.iter().zip(ys).map(|(&x, &y)| self.half_w + ((x - c.x) * r.x + (y - c.y) * r.y + rz) * self.scale),
+        );
+        sy.extend(
+            xs.iter().zip(ys).map(|(&x, &y)| self.half_h - ((x - c.x) * u.x + (y - c.y) * u.y + uz) * self.scale),
+        );
+    }
+
     /// Pixels per world unit at the centre of the view.
     pub fn scale_at_centre(&self) -> f32 {
         if self.perspective { self.scale / self.distance } else { self.scale }

@@ -132,17 +132,37 @@ impl ColourMap {
     #[inline]
     pub(crate) fn colour_of(&self, density: f32, fluid: u16, id: u32) -> Rgb {
         match self {
-            ColourMap::Density { lo, inv_range, table } => {
-                let t = ((density - lo) * inv_range).clamp(0.0, 1.0);
-                // NaN clamps to NaN and casts to 0: a blown-up particle is drawn, not a panic.
-                table[(t * HUE_STEPS as f32 + 0.5) as i32 as usize]
-            }
+            ColourMap::Density { lo, inv_range, table } => density_colour(*lo, *inv_range, table, density),
             ColourMap::Velocity { .. } => unreachable!("velocity colours need the velocities"),
             ColourMap::Fixed(c) => *c,
             ColourMap::PerFluid(c) => c[fluid as usize],
             ColourMap::PerParticle(c) => c[id as usize],
         }
     }
+}
+
+impl ColourMap {
+    /// [`Self::colour_of`] of every particle (slot `i`: `densities[i]`, `fluids[i]`, `ids[i]`),
+    /// into `out`: the map is matched once, not per particle.
+    pub(crate) fn colours_of(&self, densities: &[f32], fluids: &[u16], ids: &[u32], out: &mut Vec<Rgb>) {
+        out.clear();
+        match self {
+            ColourMap::Density { lo, inv_range, table } => {
+                out.extend(densities.iter().map(|&d| density_colour(*lo, *inv_range, table, d)))
+            }
+            ColourMap::Velocity { .. } => unreachable!("velocity colours need the velocities"),
+            ColourMap::Fixed(c) => out.resize(ids.len(), *c),
+            ColourMap::PerFluid(c) => out.extend(fluids.iter().map(|&f| c[f as usize])),
+            ColourMap::PerParticle(c) => out.extend(ids.iter().map(|&i| c[i as usize])),
+        }
+    }
+}
+
+#[inline(always)]
+fn density_colour(lo: f32, inv_range: f32, table: &[Rgb], density: f32) -> Rgb {
+    let t = ((density - lo) * inv_range).clamp(0.0, 1.0);
+    // NaN clamps to NaN and casts to 0: a blown-up particle is drawn, not a panic.
+    table[(t * HUE_STEPS as f32 + 0.5) as i32 as usize]
 }
 
 /// Steps of the density hue table: finer than 8-bit colour resolves (a step moves a channel by

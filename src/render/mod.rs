@@ -74,6 +74,15 @@ pub struct Draft {
 struct Buffers {
     discs: Vec<Disc>,
     copied: Copied,
+    made: Made,
+}
+
+/// 2D discs made from [`Copied`] when drawn, in slot order: screen centres and colours.
+#[derive(Debug, Default)]
+struct Made {
+    x: Vec<f32>,
+    y: Vec<f32>,
+    rgb: Vec<Rgb>,
 }
 
 /// What a 2D disc is made of, copied from the simulation in slot order.
@@ -126,13 +135,14 @@ impl Draft {
         if let Some((camera, colours, radius)) = &self.make {
             let c = &self.buffers.copied;
             // A 2D camera is orthographic: every disc has the radius of the scale at the centre.
-            if self.style == Style::Flat
-                && splatter.paint_flat_by_id(&mut rgb, (w, h), radius * camera.scale_at_centre(), &c.ids, |i| {
-                    let p = camera.project([c.x[i], c.y[i], 0.0])?;
-                    Some((p.x, p.y, colours.colour_of(c.densities[i], c.fluids[i], c.ids[i])))
-                })
-            {
-                return Image { width: self.width, height: self.height, rgb };
+            if self.style == Style::Flat {
+                let made = &mut self.buffers.made;
+                camera.project_plane(&c.x, &c.y, &mut made.x, &mut made.y);
+                colours.colours_of(&c.densities, &c.fluids, &c.ids, &mut made.rgb);
+                let radius = radius * camera.scale_at_centre();
+                if splatter.paint_flat_by_id(&mut rgb, (w, h), radius, &c.ids, (&made.x, &made.y), &made.rgb) {
+                    return Image { width: self.width, height: self.height, rgb };
+                }
             }
             discs_by_id(
                 &mut self.buffers.discs,

@@ -102,27 +102,28 @@ const BANDED_FROM: usize = 10_000;
 
 impl Splatter {
     /// Paints, in one thread, flat discs of one radius (pixels) given in slot order: slot `i`
-    /// is painted `ids[i]`-th (the ids are `0..n`, each once), at `disc(i)` (centre, colour;
-    /// `None`: not drawn). The same image as [`Self::paint`] of the discs in id order, without
-    /// making them: each is placed as its stamp straight away. `false` (nothing painted) when
-    /// the radius is too large for stamps.
+    /// is painted `ids[i]`-th (the ids are `0..n`, each once), centred at `(xs[i], ys[i])`
+    /// (NaN: not drawn) in `colours[i]`. The same image as [`Self::paint`] of the discs in id
+    /// order, without making them: each is placed as its stamp straight away. `false` (nothing
+    /// painted) when the radius is too large for stamps.
     pub fn paint_flat_by_id(
         &mut self,
         rgb: &mut [u8],
         (width, height): (usize, usize),
         radius: f32,
         ids: &[u32],
-        disc: impl Fn(usize) -> Option<(f32, f32, Rgb)>,
+        (xs, ys): (&[f32], &[f32]),
+        colours: &[Rgb],
     ) -> bool {
         let Some(stamps) = Stamps::cached(&mut self.stamps, radius) else { return false };
+        let reach = reach(radius);
+        let (w, h) = (width as f32, height as f32);
         self.placed.clear();
         self.placed.resize(ids.len(), Placed::OFF);
-        for (i, &id) in ids.iter().enumerate() {
-            if let Some((x, y, rgb)) = disc(i) {
-                let d = Disc { x, y, radius, rgb, depth: 0.0, world_radius: 0.0 };
-                if on_screen(&d, width, height).is_some() {
-                    self.placed[id as usize] = stamps.place(&d);
-                }
+        for (((&id, &x), &y), &colour) in ids.iter().zip(xs).zip(ys).zip(colours) {
+            // `on_screen`'s test (NaN fails it).
+            if y + reach >= 0.0 && y - reach < h && x + reach >= 0.0 && x - reach < w {
+                self.placed[id as usize] = stamps.place_at(x, y, colour);
             }
         }
         for p in self.placed.iter().filter(|p| p.stamp != Placed::OFF.stamp) {
@@ -219,11 +220,17 @@ impl Splatter {
 /// does not.
 #[inline(always)]
 fn on_screen(d: &Disc, width: usize, height: usize) -> Option<(f32, f32)> {
-    // The reach, and a sixteenth of a pixel for a stamp's snapped centre.
-    let r = d.radius.max(0.5) + 0.5 + 1.0 / SUBPIXEL as f32;
+    let r = reach(d.radius);
     let (y0, y1) = (d.y - r, d.y + r);
     let (x0, x1) = (d.x - r, d.x + r);
     (y1 >= 0.0 && y0 < height as f32 && x1 >= 0.0 && x0 < width as f32).then_some((y0, y1))
+}
+
+/// How far from its centre a disc of `radius` may touch pixels: its reach, and a sixteenth of
+/// a pixel for a stamp's snapped centre.
+#[inline(always)]
+fn reach(radius: f32) -> f32 {
+    radius.max(0.5) + 0.5 + 1.0 / SUBPIXEL as f32
 }
 
 /// ⌊x⌋ for x ≥ 0 without a libm call (baseline x86-64 has no rounding instruction).
@@ -370,12 +377,19 @@ impl Stamps {
 
     /// The stamp and corner of an on-screen disc: its centre snapped to its 1/16-pixel cell.
     fn place(&self, disc: &Disc) -> Placed {
-        let (fx, fy) = (floor(disc.x), floor(disc.y));
-        let cell = |f: f32| ((f * SUBPIXEL as f32) as usize).min(SUBPIXEL - 1);
-        let (qx, qy) = (cell(disc.x - fx), cell(disc.y - fy));
+        self.place_at(disc.x, disc.y, disc.rgb)
+    }
+
+    /// [`Self::place`] of an on-screen disc at (x, y).
+    #[inline(always)]
+    fn place_at(&self, x: f32, y: f32, rgb: Rgb) -> Placed {
+        let (fx, fy) = (floor(x), floor(y));
+        // x − ⌊x⌋ is in [0, 1): through i32, one conversion instruction.
+        let cell = |f: f32| ((f * SUBPIXEL as f32) as i32).min(SUBPIXEL as i32 - 1) as u32;
+        let (qx, qy) = (cell(x - fx), cell(y - fy));
         // On screen, so these are small.
         let (left, top) = (fx as i32 - self.half as i32, fy as i32 - self.half as i32);
-        Placed { left, top, stamp: (qy * SUBPIXEL + qx) as u32, rgb: disc.rgb }
+        Placed { left, top, stamp: qy * SUBPIXEL as u32 + qx, rgb }
     }
 
     /// The image rows `y0..y1` a placed disc covers, if any.
@@ -676,6 +690,7 @@ mod tests {
             match i {
                 3 => None,
                 7 => Some((f32::NAN, 5.0, [1, 2, 3])),
+                8 => Some((5.0, f32::INFINITY, [1, 2, 3])),
                 _ => Some((
                     (i * 7919 % 1000) as f32 / 1000.0 * (w as f32 + 16.0) - 8.0,
                     (i * 104_729 % 1000) as f32 / 1000.0 * (h as f32 + 16.0) - 8.0,
@@ -684,8 +699,11 @@ mod tests {
             }
         };
         let radius = 2.3;
+        // Not drawn: a NaN centre.
+        let (xs, ys, colours): (Vec<f32>, Vec<f32>, Vec<Rgb>) =
+            (0..n).map(|i| centre(i).unwrap_or((f32::NAN, f32::NAN, [0; 3]))).collect();
         let mut by_id = vec![9u8; w * h * 3];
-        assert!(Splatter::default().paint_flat_by_id(&mut by_id, (w, h), radius, &ids, centre));
+        assert!(Splatter::default().paint_flat_by_id(&mut by_id, (w, h), radius, &ids, (&xs, &ys), &colours));
         let mut discs = vec![Disc { x: f32::NAN, y: f32::NAN, radius, rgb: [0; 3], depth: 0.0, world_radius: 0.0 }; n];
         for (i, &id) in ids.iter().enumerate() {
             if let Some((x, y, rgb)) = centre(i) {
@@ -697,7 +715,7 @@ mod tests {
         assert!(in_order.iter().any(|&c| c != 9), "something painted");
         assert!(by_id == in_order, "placing by id differs from painting in id order");
         // A radius too large for stamps is left to `paint`.
-        assert!(!Splatter::default().paint_flat_by_id(&mut by_id, (w, h), 40.0, &ids, centre));
+        assert!(!Splatter::default().paint_flat_by_id(&mut by_id, (w, h), 40.0, &ids, (&xs, &ys), &colours));
     }
 
     #[test]

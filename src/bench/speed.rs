@@ -22,7 +22,8 @@ const CASES: &[Case] = &[
     Case { scene: "bench/block_3d_100k", extra: &[], threads: &[1, 2], quick_duration: "0.007" },
     Case { scene: "bench/block_2d_1m", extra: &[], threads: &[2], quick_duration: "0.000168" },
     Case { scene: "dam_break_2d", extra: WITH_FRAMES, threads: &[2], quick_duration: "1" },
-    Case { scene: "dam_break_2d", extra: &["--no-frames"], threads: &[2], quick_duration: "1" },
+    // One thread too: the frames' share depends on how the simulation scales (see `speed`).
+    Case { scene: "dam_break_2d", extra: &["--no-frames"], threads: &[1, 2], quick_duration: "1" },
     Case { scene: "falling_block_3d", extra: WITH_FRAMES, threads: &[2], quick_duration: "0.3" },
     Case { scene: "falling_block_3d", extra: &["--no-frames"], threads: &[2], quick_duration: "0.3" },
 ];
@@ -60,6 +61,8 @@ pub fn speed(opts: &SpeedOptions) -> Result<String> {
     std::fs::create_dir_all(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
     let mut rows = Vec::new();
     let mut speedups = Vec::new();
+    // Scenes' one-to-two-thread speed-ups, for the frames' expected share.
+    let mut scaling: Vec<(&str, f64)> = Vec::new();
     // Per scene: the median run and every run's wall time (in round order), with frames and
     // without.
     type Runs = Option<(Run, Vec<f64>)>;
@@ -95,7 +98,8 @@ pub fn speed(opts: &SpeedOptions) -> Result<String> {
                 case.scene.to_owned()
             };
             rows.push(row(&label, threads, &median, runs.len()));
-            if case.extra == WITH_FRAMES || no_frames {
+            // The frames' table compares two-thread runs.
+            if (case.extra == WITH_FRAMES || no_frames) && threads == 2 {
                 if !frame_cost.iter().any(|e| e.0 == case.scene) {
                     frame_cost.push((case.scene, None, None));
                 }
@@ -109,7 +113,14 @@ pub fn speed(opts: &SpeedOptions) -> Result<String> {
         }
         if let [(1, one), (2, two), ..] = per_thread.as_slice() {
             let ratios: Vec<f64> = one.iter().zip(two).map(|(a, b)| a / b).collect();
-            speedups.push(format!("| {} | {:.2}× |", case.scene, median_of(ratios)));
+            let label = if case.extra.contains(&"--no-frames") {
+                format!("{} (no frames)", case.scene)
+            } else {
+                case.scene.to_owned()
+            };
+            let speedup = median_of(ratios);
+            speedups.push(format!("| {label} | {speedup:.2}× |"));
+            scaling.push((case.scene, speedup));
         }
     }
     let _ = std::fs::remove_dir_all(&tmp);
@@ -132,12 +143,17 @@ pub fn speed(opts: &SpeedOptions) -> Result<String> {
         out.push('\n');
     }
     if !frame_cost.is_empty() {
-        out.push_str("\n| scene | wall with PNG + GIF | wall, no frames | frames' share of the wall time | render: prepare (step loop) + draw (pool jobs) | PNG | GIF |\n|---|---|---|---|---|---|---|\n");
+        out.push_str("\n| scene | wall with PNG + GIF | wall, no frames | frames' share of the wall time | render: prepare (step loop) + draw (pool jobs) | PNG | GIF | frames' CPU time c | share expected from c and the speed-up |\n|---|---|---|---|---|---|---|---|---|\n");
         for (scene, with, without) in &frame_cost {
             if let (Some((w, with_walls)), Some((n, without_walls))) = (with, without) {
                 let ratios: Vec<f64> = without_walls.iter().zip(with_walls).map(|(n, w)| n / w).collect();
+                let (prepare, jobs) = (w.f("render_s"), w.f("draw_s") + w.f("png_s") + w.f("gif_s"));
+                let c = prepare + jobs;
+                let expected = scaling.iter().find(|s| s.0 == *scene).map_or("–".to_owned(), |&(_, speedup)| {
+                    format!("{:.0} %", 100.0 * expected_share(prepare, jobs, n.wall_s, speedup))
+                });
                 out.push_str(&format!(
-                    "| {scene} | {:.2} s | {:.2} s | {:.0} % | {:.2} s + {:.2} s | {:.2} s | {:.2} s |\n",
+                    "| {scene} | {:.2} s | {:.2} s | {:.0} % | {:.2} s + {:.2} s | {:.2} s | {:.2} s | {c:.3} s | {expected} |\n",
                     w.wall_s,
                     n.wall_s,
                     100.0 * (1.0 - median_of(ratios)),
@@ -163,9 +179,21 @@ pub fn speed(opts: &SpeedOptions) -> Result<String> {
          PNG, GIF). Peak RSS: the process's VmHWM. Frames' share: \
          1 − (wall without frames) / (wall with them), the wall time rendering and encoding add; \
          it and the speed-ups are medians of the ratios within each round, so a drift of the \
-         machine's speed between rounds cancels.\n",
+         machine's speed between rounds cancels. Expected share: while a frame is encoded the step \
+         runs on the other cores alone, so frames of CPU time c add about c (1 − T2/T1) to the \
+         wall T2 (T1/T2: the no-frames speed-up); the faster the simulation scales, the larger \
+         the share of the same frames.\n",
     );
     Ok(out)
+}
+
+/// The share of the wall time that frames take beside a simulation of wall time `t2` on two
+/// threads that runs `speedup` times as fast as on one: the step loop's `prepare` seconds
+/// count whole, and the pool jobs' `jobs` seconds by 1 − 1/speedup, since on two cores the
+/// step runs on the other core at its one-thread speed while one encodes.
+fn expected_share(prepare: f64, jobs: f64, t2: f64, speedup: f64) -> f64 {
+    let added = prepare + jobs * (1.0 - 1.0 / speedup);
+    added / (t2 + added)
 }
 
 /// The median of `v` (the upper one of an even count), which must not be empty.
@@ -228,4 +256,19 @@ fn row(scene: &str, threads: u16, r: &Run, _reps: usize) -> String {
         rss / 1e6,
         rss / n,
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::expected_share;
+
+    #[test]
+    fn frames_cost_what_they_take_from_the_second_core() {
+        // 0.15 s of jobs beside 0.3 s that scale perfectly: half of them shows, 0.075 of 0.375.
+        assert!((expected_share(0.0, 0.15, 0.3, 2.0) - 0.2).abs() < 1e-12);
+        // A simulation that gains nothing from a second core leaves it to the frames for free.
+        assert_eq!(expected_share(0.0, 0.15, 0.3, 1.0), 0.0);
+        // The step loop's own part costs its whole time.
+        assert!((expected_share(0.1, 0.0, 0.3, 2.0) - 0.25).abs() < 1e-12);
+    }
 }

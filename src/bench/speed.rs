@@ -60,9 +60,9 @@ pub fn speed(opts: &SpeedOptions) -> Result<String> {
     let tmp = std::env::temp_dir().join(format!("liquidlight-bench-{}", std::process::id()));
     std::fs::create_dir_all(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
     let mut rows = Vec::new();
-    let mut speedups = Vec::new();
-    // Scenes' one-to-two-thread speed-ups, for the frames' expected share.
-    let mut scaling: Vec<(&str, f64)> = Vec::new();
+    // Per case run on one and two threads: its label, scene and speed-up (the frames' expected
+    // share uses the no-frames one).
+    let mut speedups: Vec<(String, &str, f64)> = Vec::new();
     // Per scene: the median run and every run's wall time (in round order), with frames and
     // without.
     type Runs = Option<(Run, Vec<f64>)>;
@@ -82,6 +82,14 @@ pub fn speed(opts: &SpeedOptions) -> Result<String> {
     let mut all = all.into_iter();
     for case in CASES {
         let mut per_thread: Vec<(u16, Vec<f64>)> = Vec::new();
+        let no_frames = case.extra.contains(&"--no-frames");
+        let label = if case.extra == WITH_FRAMES {
+            format!("{} (PNG + GIF)", case.scene)
+        } else if no_frames {
+            format!("{} (no frames)", case.scene)
+        } else {
+            case.scene.to_owned()
+        };
         for &threads in case.threads {
             let runs = all.next().expect("one list of runs per configuration");
             let walls: Vec<f64> = runs.iter().map(|r| r.wall_s).collect();
@@ -89,14 +97,6 @@ pub fn speed(opts: &SpeedOptions) -> Result<String> {
             sorted.sort_by(|a, b| a.wall_s.total_cmp(&b.wall_s));
             let median = sorted[sorted.len() / 2].clone();
             per_thread.push((threads, walls.clone()));
-            let no_frames = case.extra.contains(&"--no-frames");
-            let label = if case.extra == WITH_FRAMES {
-                format!("{} (PNG + GIF)", case.scene)
-            } else if no_frames {
-                format!("{} (no frames)", case.scene)
-            } else {
-                case.scene.to_owned()
-            };
             rows.push(row(&label, threads, &median, runs.len()));
             // The frames' table compares two-thread runs.
             if (case.extra == WITH_FRAMES || no_frames) && threads == 2 {
@@ -113,14 +113,7 @@ pub fn speed(opts: &SpeedOptions) -> Result<String> {
         }
         if let [(1, one), (2, two), ..] = per_thread.as_slice() {
             let ratios: Vec<f64> = one.iter().zip(two).map(|(a, b)| a / b).collect();
-            let label = if case.extra.contains(&"--no-frames") {
-                format!("{} (no frames)", case.scene)
-            } else {
-                case.scene.to_owned()
-            };
-            let speedup = median_of(ratios);
-            speedups.push(format!("| {label} | {speedup:.2}× |"));
-            scaling.push((case.scene, speedup));
+            speedups.push((label, case.scene, median_of(ratios)));
         }
     }
     let _ = std::fs::remove_dir_all(&tmp);
@@ -149,7 +142,7 @@ pub fn speed(opts: &SpeedOptions) -> Result<String> {
                 let ratios: Vec<f64> = without_walls.iter().zip(with_walls).map(|(n, w)| n / w).collect();
                 let (prepare, jobs) = (w.f("render_s"), w.f("draw_s") + w.f("png_s") + w.f("gif_s"));
                 let c = prepare + jobs;
-                let expected = scaling.iter().find(|s| s.0 == *scene).map_or("–".to_owned(), |&(_, speedup)| {
+                let expected = speedups.iter().find(|s| s.1 == *scene).map_or("–".to_owned(), |&(_, _, speedup)| {
                     format!("{:.0} %", 100.0 * expected_share(prepare, jobs, n.wall_s, speedup))
                 });
                 out.push_str(&format!(
@@ -167,9 +160,8 @@ pub fn speed(opts: &SpeedOptions) -> Result<String> {
     }
     if !speedups.is_empty() {
         out.push_str("\n| scene | speed-up, 1 → 2 threads (wall) |\n|---|---|\n");
-        for s in speedups {
-            out.push_str(&s);
-            out.push('\n');
+        for (label, _, speedup) in &speedups {
+            out.push_str(&format!("| {label} | {speedup:.2}× |\n"));
         }
     }
     out.push_str(

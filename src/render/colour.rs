@@ -139,9 +139,7 @@ impl ColourMap {
             ColourMap::PerParticle(c) => c[id as usize],
         }
     }
-}
 
-impl ColourMap {
     /// [`Self::colour_of`] of every particle (slot `i`: `densities[i]`, `fluids[i]`, `ids[i]`),
     /// into `out`: the map is matched once, not per particle.
     pub(crate) fn colours_of(&self, densities: &[f32], fluids: &[u16], ids: &[u32], out: &mut Vec<Rgb>) {

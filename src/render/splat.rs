@@ -121,8 +121,7 @@ impl Splatter {
         self.placed.clear();
         self.placed.resize(ids.len(), Placed::OFF);
         for (((&id, &x), &y), &colour) in ids.iter().zip(xs).zip(ys).zip(colours) {
-            // `on_screen`'s test (NaN fails it).
-            if y + reach >= 0.0 && y - reach < h && x + reach >= 0.0 && x - reach < w {
+            if reaches_image(x, y, reach, w, h) {
                 self.placed[id as usize] = stamps.place_at(x, y, colour);
             }
         }
@@ -221,9 +220,14 @@ impl Splatter {
 #[inline(always)]
 fn on_screen(d: &Disc, width: usize, height: usize) -> Option<(f32, f32)> {
     let r = reach(d.radius);
-    let (y0, y1) = (d.y - r, d.y + r);
-    let (x0, x1) = (d.x - r, d.x + r);
-    (y1 >= 0.0 && y0 < height as f32 && x1 >= 0.0 && x0 < width as f32).then_some((y0, y1))
+    reaches_image(d.x, d.y, r, width as f32, height as f32).then_some((d.y - r, d.y + r))
+}
+
+/// Whether a disc at (x, y) of reach `r` touches a `width × height` image (a NaN centre
+/// does not).
+#[inline(always)]
+fn reaches_image(x: f32, y: f32, r: f32, width: f32, height: f32) -> bool {
+    y + r >= 0.0 && y - r < height && x + r >= 0.0 && x - r < width
 }
 
 /// How far from its centre a disc of `radius` may touch pixels: its reach, and a sixteenth of

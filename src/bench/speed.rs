@@ -46,6 +46,44 @@ pub struct SpeedOptions {
 struct Run {
     wall_s: f64,
     json: serde_json::Value,
+    /// Ticks of all CPUs the host took (steal) and all ticks, during the run.
+    ticks: Option<Ticks>,
+}
+
+/// CPU time of the whole machine from `/proc/stat`, in clock ticks (Linux only).
+#[derive(Debug, Clone, Copy, Default)]
+struct Ticks {
+    steal: u64,
+    total: u64,
+}
+
+impl Ticks {
+    fn now() -> Option<Self> {
+        Self::parse(&std::fs::read_to_string("/proc/stat").ok()?)
+    }
+
+    fn parse(stat: &str) -> Option<Self> {
+        let fields = stat.lines().next()?.strip_prefix("cpu ")?;
+        let v: Vec<u64> = fields.split_whitespace().map(|f| f.parse().ok()).collect::<Option<_>>()?;
+        // user nice system idle iowait irq softirq steal (guest time is counted in user too).
+        Some(Self { steal: *v.get(7)?, total: v.iter().take(8).sum() })
+    }
+
+    fn since(self, start: Self) -> Self {
+        Self { steal: self.steal.saturating_sub(start.steal), total: self.total.saturating_sub(start.total) }
+    }
+}
+
+/// The share of the machine's CPU time that its host took over `runs` (ticks summed, since one
+/// short run spans only a few ticks), as a percentage, or a dash where it is not known.
+fn steal_percent(runs: &[Run]) -> String {
+    let sum = runs.iter().try_fold(Ticks::default(), |a, r| {
+        r.ticks.map(|t| Ticks { steal: a.steal + t.steal, total: a.total + t.total })
+    });
+    match sum {
+        Some(t) if t.total > 0 => format!("{:.1}", 100.0 * t.steal as f64 / t.total as f64),
+        _ => "–".to_owned(),
+    }
 }
 
 impl Run {
@@ -62,7 +100,7 @@ pub fn speed(opts: &SpeedOptions) -> Result<String> {
     let mut rows = Vec::new();
     // Per case run on one and two threads: its label, scene and speed-up (the frames' expected
     // share uses the no-frames one).
-    let mut speedups: Vec<(String, &str, f64)> = Vec::new();
+    let mut speedups: Vec<(String, &str, f64, (f64, f64))> = Vec::new();
     // Per scene: the median run and every run's wall time (in round order), with frames and
     // without.
     type Runs = Option<(Run, Vec<f64>)>;
@@ -97,7 +135,7 @@ pub fn speed(opts: &SpeedOptions) -> Result<String> {
             sorted.sort_by(|a, b| a.wall_s.total_cmp(&b.wall_s));
             let median = sorted[sorted.len() / 2].clone();
             per_thread.push((threads, walls.clone()));
-            rows.push(row(&label, threads, &median, runs.len()));
+            rows.push(row(&label, threads, &median, &steal_percent(&runs)));
             // The frames' table compares two-thread runs.
             if (case.extra == WITH_FRAMES || no_frames) && threads == 2 {
                 if !frame_cost.iter().any(|e| e.0 == case.scene) {
@@ -113,7 +151,8 @@ pub fn speed(opts: &SpeedOptions) -> Result<String> {
         }
         if let [(1, one), (2, two), ..] = per_thread.as_slice() {
             let ratios: Vec<f64> = one.iter().zip(two).map(|(a, b)| a / b).collect();
-            speedups.push((label, case.scene, median_of(ratios)));
+            let range = ratios.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &r| (lo.min(r), hi.max(r)));
+            speedups.push((label, case.scene, median_of(ratios), range));
         }
     }
     let _ = std::fs::remove_dir_all(&tmp);
@@ -129,8 +168,8 @@ pub fn speed(opts: &SpeedOptions) -> Result<String> {
          the runs go in rounds over all rows, so rows compared in a ratio ran side by side.\n\n",
         opts.reps.max(1)
     ));
-    out.push_str("| scene | threads | particles | neighbours | candidates | steps | wall s | M particle-steps/s | ns per pair | grid / density / forces / integrate / render / encode % | peak RSS | bytes per particle |\n");
-    out.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    out.push_str("| scene | threads | particles | neighbours | candidates | steps | wall s | M particle-steps/s | ns per pair | grid / density / forces / integrate / render / encode % | peak RSS | bytes per particle | host steal % |\n");
+    out.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     for r in rows {
         out.push_str(&r);
         out.push('\n');
@@ -142,9 +181,10 @@ pub fn speed(opts: &SpeedOptions) -> Result<String> {
                 let ratios: Vec<f64> = without_walls.iter().zip(with_walls).map(|(n, w)| n / w).collect();
                 let (prepare, jobs) = (w.f("render_s"), w.f("draw_s") + w.f("png_s") + w.f("gif_s"));
                 let c = prepare + jobs;
-                let expected = speedups.iter().find(|s| s.1 == *scene).map_or("–".to_owned(), |&(_, _, speedup)| {
-                    format!("{:.0} %", 100.0 * expected_share(prepare, jobs, n.wall_s, speedup))
-                });
+                let expected =
+                    speedups.iter().find(|s| s.1 == *scene).map_or("–".to_owned(), |&(_, _, speedup, _)| {
+                        format!("{:.0} %", 100.0 * expected_share(prepare, jobs, n.wall_s, speedup))
+                    });
                 out.push_str(&format!(
                     "| {scene} | {:.2} s | {:.2} s | {:.0} % | {:.2} s + {:.2} s | {:.2} s | {:.2} s | {c:.3} s | {expected} |\n",
                     w.wall_s,
@@ -159,16 +199,19 @@ pub fn speed(opts: &SpeedOptions) -> Result<String> {
         }
     }
     if !speedups.is_empty() {
-        out.push_str("\n| scene | speed-up, 1 → 2 threads (wall) |\n|---|---|\n");
-        for (label, _, speedup) in &speedups {
-            out.push_str(&format!("| {label} | {speedup:.2}× |\n"));
+        out.push_str("\n| scene | speed-up, 1 → 2 threads (wall) | lowest and highest round |\n|---|---|---|\n");
+        for (label, _, speedup, (lo, hi)) in &speedups {
+            out.push_str(&format!("| {label} | {speedup:.2}× | {lo:.2}×–{hi:.2}× |\n"));
         }
     }
     out.push_str(
         "\nparticle-steps/s: particles × steps / process wall time. ns per pair: simulation time per \
          neighbour pair (r < h), all threads together. Shares: of the process wall time; render is the \
          step loop's part (making discs), encode the output jobs in the same thread pool (drawing, \
-         PNG, GIF). Peak RSS: the process's VmHWM. Frames' share: \
+         PNG, GIF). Peak RSS: the process's VmHWM. Host steal: \
+         the share of all CPUs' time (idle included) that the virtual machine's host took during \
+         the row's runs (`/proc/stat`); where it is more than a few percent, other guests slowed \
+         the runs. Frames' share: \
          1 − (wall without frames) / (wall with them), the wall time rendering and encoding add; \
          it and the speed-ups are medians of the ratios within each round, so a drift of the \
          machine's speed between rounds cancels. Expected share: while a frame is encoded the step \
@@ -215,25 +258,27 @@ fn run_case(exe: &Path, tmp: &Path, case: &Case, threads: u16, quick: bool) -> R
     if quick {
         cmd.args(["--duration", case.quick_duration]);
     }
+    let ticks = Ticks::now();
     let start = Instant::now();
     let status = cmd.status().with_context(|| format!("cannot run {}", exe.display()))?;
     let wall_s = start.elapsed().as_secs_f64();
+    let ticks = ticks.zip(Ticks::now()).map(|(start, end)| end.since(start));
     if !status.success() {
         bail!("benchmark run of {} failed ({status})", case.scene);
     }
     let text = std::fs::read_to_string(&json_path).with_context(|| format!("reading {}", json_path.display()))?;
     let json = serde_json::from_str(&text).context("parsing the run summary")?;
-    Ok(Run { wall_s, json })
+    Ok(Run { wall_s, json, ticks })
 }
 
-fn row(scene: &str, threads: u16, r: &Run, _reps: usize) -> String {
+fn row(scene: &str, threads: u16, r: &Run, steal: &str) -> String {
     let (n, steps) = (r.f("particles"), r.f("steps"));
     let inner_wall = r.f("wall_s");
     let pct = |k: &str| 100.0 * r.f(k) / inner_wall;
     let pairs = n * steps * r.f("neighbours");
     let rss = r.f("peak_rss_bytes");
     format!(
-        "| {scene} | {threads} | {n:.0} | {:.1} | {:.1} | {steps:.0} | {:.2} | {:.2} | {:.2} | {:.0} / {:.0} / {:.0} / {:.0} / {:.0} / {:.0} | {:.0} MB | {:.0} |",
+        "| {scene} | {threads} | {n:.0} | {:.1} | {:.1} | {steps:.0} | {:.2} | {:.2} | {:.2} | {:.0} / {:.0} / {:.0} / {:.0} / {:.0} / {:.0} | {:.0} MB | {:.0} | {steal} |",
         r.f("neighbours"),
         r.f("candidates"),
         r.wall_s,
@@ -252,7 +297,22 @@ fn row(scene: &str, threads: u16, r: &Run, _reps: usize) -> String {
 
 #[cfg(test)]
 mod tests {
-    use super::expected_share;
+    use super::{Run, Ticks, expected_share, steal_percent};
+
+    #[test]
+    fn steal_is_summed_over_runs_from_the_machine_line() {
+        let stat = "cpu  100 0 20 300 0 0 0 80 0 0\ncpu0 50 0 10 150 0 0 0 40 0 0\n";
+        let t = Ticks::parse(stat).expect("a cpu line");
+        assert_eq!((t.steal, t.total), (80, 500));
+        assert!(Ticks::parse("intr 5\n").is_none());
+        let run =
+            |steal, total| Run { wall_s: 1.0, json: serde_json::Value::Null, ticks: Some(Ticks { steal, total }) };
+        assert_eq!(steal_percent(&[run(1, 10), run(9, 90)]), "10.0");
+        // 3 of 10 ticks, not the mean of the runs' shares (0 % and 50 %).
+        assert_eq!(steal_percent(&[run(0, 4), run(3, 6)]), "30.0");
+        let unknown = Run { ticks: None, ..run(0, 1) };
+        assert_eq!(steal_percent(&[run(1, 10), unknown]), "–");
+    }
 
     #[test]
     fn frames_cost_what_they_take_from_the_second_core() {

@@ -151,7 +151,7 @@ pub fn speed(opts: &SpeedOptions) -> Result<String> {
         }
         if let [(1, one), (2, two), ..] = per_thread.as_slice() {
             let ratios: Vec<f64> = one.iter().zip(two).map(|(a, b)| a / b).collect();
-            let range = ratios.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &r| (lo.min(r), hi.max(r)));
+            let range = range_of(&ratios);
             speedups.push((label, case.scene, median_of(ratios), range));
         }
     }
@@ -175,10 +175,11 @@ pub fn speed(opts: &SpeedOptions) -> Result<String> {
         out.push('\n');
     }
     if !frame_cost.is_empty() {
-        out.push_str("\n| scene | wall with PNG + GIF | wall, no frames | frames' share of the wall time | render: prepare (step loop) + draw (pool jobs) | PNG | GIF | frames' CPU time c | share expected from c and the speed-up |\n|---|---|---|---|---|---|---|---|---|\n");
+        out.push_str("\n| scene | wall with PNG + GIF | wall, no frames | frames' share of the wall time (lowest and highest round) | render: prepare (step loop) + draw (pool jobs) | PNG | GIF | frames' CPU time c | share expected from c and the speed-up |\n|---|---|---|---|---|---|---|---|---|\n");
         for (scene, with, without) in &frame_cost {
             if let (Some((w, with_walls)), Some((n, without_walls))) = (with, without) {
                 let ratios: Vec<f64> = without_walls.iter().zip(with_walls).map(|(n, w)| n / w).collect();
+                let (least, most) = range_of(&ratios);
                 let (prepare, jobs) = (w.f("render_s"), w.f("draw_s") + w.f("png_s") + w.f("gif_s"));
                 let c = prepare + jobs;
                 let expected =
@@ -186,10 +187,12 @@ pub fn speed(opts: &SpeedOptions) -> Result<String> {
                         format!("{:.0} %", 100.0 * expected_share(prepare, jobs, n.wall_s, speedup))
                     });
                 out.push_str(&format!(
-                    "| {scene} | {:.2} s | {:.2} s | {:.0} % | {:.2} s + {:.2} s | {:.2} s | {:.2} s | {c:.3} s | {expected} |\n",
+                    "| {scene} | {:.2} s | {:.2} s | {:.0} % ({:.0}–{:.0} %) | {:.2} s + {:.2} s | {:.2} s | {:.2} s | {c:.3} s | {expected} |\n",
                     w.wall_s,
                     n.wall_s,
                     100.0 * (1.0 - median_of(ratios)),
+                    100.0 * (1.0 - most),
+                    100.0 * (1.0 - least),
                     w.f("render_s"),
                     w.f("draw_s"),
                     w.f("png_s"),
@@ -229,6 +232,11 @@ pub fn speed(opts: &SpeedOptions) -> Result<String> {
 fn expected_share(prepare: f64, jobs: f64, t2: f64, speedup: f64) -> f64 {
     let added = prepare + jobs * (1.0 - 1.0 / speedup);
     added / (t2 + added)
+}
+
+/// The smallest and largest of `v`.
+fn range_of(v: &[f64]) -> (f64, f64) {
+    v.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &x| (lo.min(x), hi.max(x)))
 }
 
 /// The median of `v` (the upper one of an even count), which must not be empty.
@@ -297,7 +305,13 @@ fn row(scene: &str, threads: u16, r: &Run, steal: &str) -> String {
 
 #[cfg(test)]
 mod tests {
-    use super::{Run, Ticks, expected_share, steal_percent};
+    use super::{Run, Ticks, expected_share, range_of, steal_percent};
+
+    #[test]
+    fn a_range_spans_every_round() {
+        assert_eq!(range_of(&[1.4, 2.1, 1.2, 1.9]), (1.2, 2.1));
+        assert_eq!(range_of(&[0.8]), (0.8, 0.8));
+    }
 
     #[test]
     fn steal_is_summed_over_runs_from_the_machine_line() {

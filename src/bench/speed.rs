@@ -15,18 +15,36 @@ struct Case {
     threads: &'static [u16],
     /// `--duration` in quick mode (CI), so the whole quick run takes seconds.
     quick_duration: &'static str,
+    /// Runs per round (outside quick mode): the dam break's runs take a fifth of a second and
+    /// their ratios swing by tens of percent between rounds, so they are sampled more often.
+    per_round: usize,
 }
 
 const CASES: &[Case] = &[
-    Case { scene: "bench/block_2d_100k", extra: &[], threads: &[1, 2], quick_duration: "0.0025" },
-    Case { scene: "bench/block_3d_100k", extra: &[], threads: &[1, 2], quick_duration: "0.007" },
-    Case { scene: "bench/block_2d_1m", extra: &[], threads: &[2], quick_duration: "0.000168" },
-    Case { scene: "dam_break_2d", extra: WITH_FRAMES, threads: &[2], quick_duration: "1" },
+    Case { scene: "bench/block_2d_100k", extra: &[], threads: &[1, 2], quick_duration: "0.0025", per_round: 1 },
+    Case { scene: "bench/block_3d_100k", extra: &[], threads: &[1, 2], quick_duration: "0.007", per_round: 1 },
+    Case { scene: "bench/block_2d_1m", extra: &[], threads: &[2], quick_duration: "0.000168", per_round: 1 },
+    Case {
+        scene: "dam_break_2d",
+        extra: WITH_FRAMES,
+        threads: &[2],
+        quick_duration: "1",
+        per_round: DAM_BREAK_PER_ROUND,
+    },
     // One thread too: the frames' share depends on how the simulation scales (see `speed`).
-    Case { scene: "dam_break_2d", extra: &["--no-frames"], threads: &[1, 2], quick_duration: "1" },
-    Case { scene: "falling_block_3d", extra: WITH_FRAMES, threads: &[2], quick_duration: "0.3" },
-    Case { scene: "falling_block_3d", extra: &["--no-frames"], threads: &[2], quick_duration: "0.3" },
+    Case {
+        scene: "dam_break_2d",
+        extra: &["--no-frames"],
+        threads: &[1, 2],
+        quick_duration: "1",
+        per_round: DAM_BREAK_PER_ROUND,
+    },
+    Case { scene: "falling_block_3d", extra: WITH_FRAMES, threads: &[2], quick_duration: "0.3", per_round: 1 },
+    Case { scene: "falling_block_3d", extra: &["--no-frames"], threads: &[2], quick_duration: "0.3", per_round: 1 },
 ];
+
+/// Runs per round of the dam break's rows.
+const DAM_BREAK_PER_ROUND: usize = 4;
 
 /// The issue's command: PNG frames and a GIF, into a folder that [`run_case`] empties first, as
 /// on a first run (with `--force` over the last run's frames, deleting them cost about 8 ms).
@@ -111,10 +129,18 @@ pub fn speed(opts: &SpeedOptions) -> Result<String> {
         CASES.iter().enumerate().flat_map(|(c, case)| case.threads.iter().map(move |&t| (c, t))).collect();
     let reps = opts.reps.max(1);
     let mut all: Vec<Vec<Run>> = vec![Vec::new(); configs.len()];
+    let per_round = |case: &Case| if opts.quick { 1 } else { case.per_round };
+    let most_per_round = CASES.iter().map(per_round).max().unwrap_or(1);
     for rep in 0..reps {
-        for (k, &(c, threads)) in configs.iter().enumerate() {
-            eprintln!("bench: {} on {threads} thread(s), run {}/{reps}", CASES[c].scene, rep + 1);
-            all[k].push(run_case(&exe, &tmp, &CASES[c], threads, opts.quick)?);
+        // A case sampled several times a round runs once in each of its first sub-rounds, beside
+        // the other rows of its scene, so the runs paired in a ratio stay side by side.
+        for sub in 0..most_per_round {
+            for (k, &(c, threads)) in configs.iter().enumerate() {
+                if sub < per_round(&CASES[c]) {
+                    eprintln!("bench: {} on {threads} thread(s), round {}/{reps}", CASES[c].scene, rep + 1);
+                    all[k].push(run_case(&exe, &tmp, &CASES[c], threads, opts.quick)?);
+                }
+            }
         }
     }
     let mut all = all.into_iter();
@@ -164,9 +190,11 @@ pub fn speed(opts: &SpeedOptions) -> Result<String> {
         if opts.quick { " QUICK MODE: short runs, not a measurement." } else { "" }
     ));
     out.push_str(&format!(
-        "Medians of {} runs per row, each a whole `liquidlight render` process timed from outside; \
-         the runs go in rounds over all rows, so rows compared in a ratio ran side by side.\n\n",
-        opts.reps.max(1)
+        "Medians of {} round(s) of runs{}, each run a whole `liquidlight render` process timed \
+         from outside; the runs go in rounds over all rows, so rows compared in a ratio ran side \
+         by side.\n\n",
+        opts.reps.max(1),
+        if opts.quick { String::new() } else { format!(" ({DAM_BREAK_PER_ROUND} a round for the dam break's rows)") },
     ));
     out.push_str("| scene | threads | particles | neighbours | candidates | steps | wall s | M particle-steps/s | ns per pair | grid / density / forces / integrate / render / encode % | peak RSS | bytes per particle | host steal % |\n");
     out.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");

@@ -19,6 +19,7 @@
 //! GIF delays are whole hundredths of a second, so each frame's delay is rounded from the exact
 //! frame times: at 30 fps the delays run 3, 3, 4, 3, 3, 4, … and the animation keeps real time.
 
+use std::ops::Range;
 use std::path::{Path, PathBuf};
 
 use super::lzw::LzwEncoder;
@@ -49,6 +50,10 @@ pub struct GifWriter {
     height: u16,
     previous: Vec<u8>,
     indices: Vec<u8>,
+    /// Rows of `previous` and of `indices` that may hold more than the background (the
+    /// others hold only its index).
+    previous_rows: Range<usize>,
+    indices_rows: Range<usize>,
     /// The changed rectangle's indices, and its LZW stream.
     sub: Vec<u8>,
     lzw: LzwEncoder,
@@ -79,6 +84,8 @@ impl GifWriter {
             height: h,
             previous: Vec::new(),
             indices: Vec::new(),
+            previous_rows: 0..0,
+            indices_rows: 0..0,
             sub: Vec::new(),
             lzw: LzwEncoder::default(),
             lzw_out: Vec::new(),
@@ -108,19 +115,54 @@ impl GifWriter {
     }
 
     pub fn add_frame(&mut self, image: &Image) -> Result<(), OutputError> {
+        self.add_frame_rows(image, 0..usize::from(self.height))
+    }
+
+    /// [`Self::add_frame`] of a frame whose rows outside `drawn` hold only the background (the
+    /// renderer drew nothing there): those are not mapped to the palette, nor compared with
+    /// the last frame where it had only background too. The file is the same.
+    pub fn add_frame_rows(&mut self, image: &Image, drawn: Range<usize>) -> Result<(), OutputError> {
         if self.encoder.is_none() {
             self.start(image)?;
         }
-        self.indices.resize(image.rgb.len() / 3, 0);
-        let background = map_pixels(&mut self.lut, self.colours.background, &image.rgb, &mut self.indices);
         let (w, h) = (usize::from(self.width), usize::from(self.height));
+        if self.indices.len() != w * h {
+            // A new buffer: nothing known of its rows.
+            self.indices.resize(w * h, 0);
+            self.indices_rows = 0..h;
+        }
+        let drawn = drawn.start.min(h)..drawn.end.min(h);
+        debug_assert!(
+            (0..h)
+                .filter(|y| !drawn.contains(y))
+                .all(|y| image.rgb[y * w * 3..(y + 1) * w * 3].chunks_exact(3).all(|p| p == self.colours.background)),
+            "rows outside {drawn:?} are said to be background"
+        );
+        let (rgb, indices) = (&image.rgb[drawn.start * w * 3..drawn.end * w * 3], &mut self.indices);
+        let background =
+            map_pixels(&mut self.lut, self.colours.background, rgb, &mut indices[drawn.start * w..drawn.end * w]);
+        // Rows this buffer held more than background in, last time it was used, and not mapped
+        // now: background.
+        let stale = self.indices_rows.clone();
+        for r in [stale.start..drawn.start.min(stale.end), drawn.end.max(stale.start)..stale.end] {
+            if r.start < r.end {
+                indices[r.start * w..r.end * w].fill(background);
+            }
+        }
+        self.indices_rows = drawn.clone();
+        // Rows with only background in this frame and the last cannot have changed.
+        let compared = match (self.previous_rows.is_empty(), drawn.is_empty()) {
+            (true, _) => drawn,
+            (_, true) => self.previous_rows.clone(),
+            _ => self.previous_rows.start.min(drawn.start)..self.previous_rows.end.max(drawn.end),
+        };
         let mut frame = gif::Frame { transparent: Some(TRANSPARENT), ..gif::Frame::default() };
         self.lzw_out.clear();
         if self.previous.is_empty() {
             (frame.width, frame.height, frame.transparent) = (self.width, self.height, None);
             self.lzw.encode(&self.indices, &mut self.lzw_out);
         } else {
-            match changed_rect(&self.previous, &self.indices, w, h) {
+            match changed_rect(&self.previous, &self.indices, w, compared) {
                 // Nothing moved: one transparent pixel keeps the frame's time on screen.
                 None => {
                     (frame.width, frame.height) = (1, 1);
@@ -168,6 +210,7 @@ impl GifWriter {
         let encoder = self.encoder.as_mut().expect("started above");
         encoder.write_lzw_pre_encoded_frame(&frame).map_err(|e| gif_error(&self.path, e))?;
         std::mem::swap(&mut self.previous, &mut self.indices);
+        std::mem::swap(&mut self.previous_rows, &mut self.indices_rows);
         self.frames += 1;
         Ok(())
     }
@@ -183,9 +226,10 @@ impl GifWriter {
     }
 }
 
-/// The bounding box [x0, x1) × [y0, y1) of the pixels that differ, if any.
-fn changed_rect(a: &[u8], b: &[u8], w: usize, h: usize) -> Option<(usize, usize, usize, usize)> {
-    let rows: Vec<usize> = (0..h).filter(|&y| a[y * w..(y + 1) * w] != b[y * w..(y + 1) * w]).collect();
+/// The bounding box [x0, x1) × [y0, y1) of the pixels that differ, if any, looking only at
+/// `rows` (the others are the same in both).
+fn changed_rect(a: &[u8], b: &[u8], w: usize, rows: Range<usize>) -> Option<(usize, usize, usize, usize)> {
+    let rows: Vec<usize> = rows.filter(|&y| a[y * w..(y + 1) * w] != b[y * w..(y + 1) * w]).collect();
     let (&y0, &y1) = (rows.first()?, rows.last()?);
     let (mut x0, mut x1) = (w, 0);
     for &y in &rows {
@@ -388,6 +432,40 @@ mod tests {
     }
 
     #[test]
+    fn frames_with_their_drawn_rows_make_the_same_file() {
+        // Blocks in bands of rows that move up and down (an empty frame among them), so each
+        // index buffer meets rows drawn in it two frames before and not now.
+        let (w, h) = (40usize, 60usize);
+        let bands: [Range<usize>; 7] = [10..20, 30..50, 0..5, 20..20, 55..60, 12..40, 12..40];
+        let image = |rows: &Range<usize>, k: usize| {
+            let mut rgb: Vec<u8> = [30u8, 20, 10].repeat(w * h);
+            for y in rows.clone() {
+                for x in (3 * k + y) % 7..w - 5 {
+                    rgb[(y * w + x) * 3..][..3].copy_from_slice(&[(40 * k) as u8, (5 * y) as u8, 200]);
+                }
+            }
+            Image { width: w as u32, height: h as u32, rgb }
+        };
+        let dir = std::env::temp_dir().join(format!("liquidlight-gif-rows-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let write = |name: &str, hinted: bool| {
+            let path = dir.join(name);
+            let colours = FrameColours { background: [30, 20, 10], drawn: None };
+            let mut writer = GifWriter::create(&path, w as u32, h as u32, 30.0, colours).unwrap();
+            for (k, rows) in bands.iter().enumerate() {
+                let frame = image(rows, k);
+                if hinted { writer.add_frame_rows(&frame, rows.clone()) } else { writer.add_frame(&frame) }.unwrap();
+            }
+            writer.finish().unwrap();
+            std::fs::read(&path).unwrap()
+        };
+        let (whole, hinted) = (write("whole.gif", false), write("hinted.gif", true));
+        let _ = std::fs::remove_dir_all(&dir);
+        assert!(whole.len() > 200, "frames were written");
+        assert!(whole == hinted, "the drawn rows changed the file");
+    }
+
+    #[test]
     fn decoded_frames_are_the_mapped_frames() {
         // A square moving over a gradient, and one far from it moving a pixel a frame: full
         // first frame, then changed rectangles holding much unchanged gradient.
@@ -459,10 +537,10 @@ mod tests {
     fn changed_rect_bounds_the_difference() {
         let a = vec![0u8; 20];
         let mut b = a.clone();
-        assert_eq!(changed_rect(&a, &b, 5, 4), None);
+        assert_eq!(changed_rect(&a, &b, 5, 0..4), None);
         b[5 + 1] = 1; // (1, 1)
         b[3 * 5 + 3] = 1; // (3, 3)
-        assert_eq!(changed_rect(&a, &b, 5, 4), Some((1, 1, 4, 4)));
+        assert_eq!(changed_rect(&a, &b, 5, 0..4), Some((1, 1, 4, 4)));
         // Sparse differences in a frame whose rows are not a multiple of eight bytes: the
         // word-at-a-time search gives the bounding box of the differing pixels.
         let (w, h) = (53usize, 17usize);
@@ -482,7 +560,7 @@ mod tests {
                 }));
             }
             state = state.wrapping_mul(747_796_405).wrapping_add(1);
-            assert_eq!(changed_rect(&a, &b, w, h), expect);
+            assert_eq!(changed_rect(&a, &b, w, 0..h), expect);
         }
     }
 }

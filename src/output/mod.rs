@@ -11,6 +11,7 @@ mod lzw;
 pub mod png;
 
 use std::collections::VecDeque;
+use std::ops::Range;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 
@@ -113,12 +114,13 @@ pub struct Dump {
 }
 
 enum Job {
-    Frame(u64, Image),
+    /// A frame, and the rows that may differ from its background (the others are background).
+    Frame(u64, Image, Range<usize>),
     /// A frame still to be drawn, here rather than in the step loop.
     Draft(u64, Box<Draft>),
     Dump(u64, Dump),
     /// A frame whose PNG is written, still to be added to the GIF.
-    Gif(Image),
+    Gif(Image, Range<usize>),
 }
 
 /// What is left of a job after one stage of it, and a frame buffer it no longer needs.
@@ -219,7 +221,8 @@ impl OutputQueue {
     }
 
     pub fn frame(&mut self, index: u64, image: Image) -> Result<(), OutputError> {
-        self.send(Job::Frame(index, image))
+        let rows = 0..image.height as usize;
+        self.send(Job::Frame(index, image, rows))
     }
 
     /// Queues a frame to be drawn and written.
@@ -353,21 +356,21 @@ fn write_job(w: &mut Writers, job: Job, buffer: Option<Vec<u8>>) -> Result<Next,
     let start = std::time::Instant::now();
     let next = match job {
         Job::Draft(index, mut draft) => {
-            let image = draft.draw(&mut w.splatter, buffer);
+            let (image, rows) = draft.draw(&mut w.splatter, buffer);
             w.stats.draw_s += start.elapsed().as_secs_f64();
-            Next::then(Job::Frame(index, image))
+            Next::then(Job::Frame(index, image, rows))
         }
-        Job::Frame(index, image) => {
+        Job::Frame(index, image, rows) => {
             if let Some(dir) = &w.plan.png_dir {
-                w.png.write(&dir.join(frame_name(index, "png")), &image)?;
+                w.png.write_rows(&dir.join(frame_name(index, "png")), &image, rows.clone())?;
                 w.stats.pngs += 1;
                 w.stats.png_s += start.elapsed().as_secs_f64();
             }
-            if w.gif.is_some() { Next::then(Job::Gif(image)) } else { Next::done(Some(image.rgb)) }
+            if w.gif.is_some() { Next::then(Job::Gif(image, rows)) } else { Next::done(Some(image.rgb)) }
         }
-        Job::Gif(image) => {
+        Job::Gif(image, rows) => {
             if let Some(g) = w.gif.as_mut() {
-                g.add_frame(&image)?;
+                g.add_frame_rows(&image, rows)?;
                 w.stats.gif_frames += 1;
                 w.stats.gif_s += start.elapsed().as_secs_f64();
             }

@@ -7,6 +7,7 @@
 //! Frames are read back with the `image` crate.
 
 use std::io::Write;
+use std::ops::Range;
 use std::path::Path;
 
 use super::deflate::ZeroRunDeflate;
@@ -38,10 +39,17 @@ pub struct PngWriter {
 
 impl PngWriter {
     pub fn write(&mut self, path: &Path, image: &Image) -> Result<(), OutputError> {
+        self.write_rows(path, image, 0..image.height as usize)
+    }
+
+    /// [`Self::write`] of an image whose rows outside `rows` are known to be of one colour
+    /// each (the background the renderer did not draw over): those are coded without reading
+    /// more than their first pixel. The file is the same.
+    pub fn write_rows(&mut self, path: &Path, image: &Image, rows: Range<usize>) -> Result<(), OutputError> {
         let mut file = AtomicFile::create(path)?;
         let mut bytes = std::mem::take(&mut self.file);
         bytes.clear();
-        self.encode(image, &mut bytes);
+        self.encode_rows(image, rows, &mut bytes);
         let written = file.writer().write_all(&bytes);
         self.file = bytes;
         written.map_err(|e| OutputError::new("cannot write", path, e))?;
@@ -50,6 +58,10 @@ impl PngWriter {
 
     /// The PNG file of `image`, appended to `out`.
     pub fn encode(&mut self, image: &Image, out: &mut Vec<u8>) {
+        self.encode_rows(image, 0..image.height as usize, out);
+    }
+
+    fn encode_rows(&mut self, image: &Image, drawn: Range<usize>, out: &mut Vec<u8>) {
         let stride = image.width as usize * 3;
         self.deflate.start();
         // An image has at least one pixel a side (the scene checks it); none, it is empty.
@@ -57,9 +69,11 @@ impl PngWriter {
         let filtered = &mut self.row;
         filtered.resize(stride + 1, 0);
         filtered[0] = SUB;
-        for row in image.rgb.chunks_exact(stride.max(1)).take(rows) {
+        for (y, row) in image.rgb.chunks_exact(stride.max(1)).take(rows).enumerate() {
+            let known_flat = !drawn.contains(&y);
+            debug_assert!(!known_flat || row[3..] == row[..stride - 3], "row {y} is said to be of one colour");
             // Rows are 3 bytes or more here.
-            if row[3..] == row[..stride - 3] {
+            if known_flat || row[3..] == row[..stride - 3] {
                 // One colour: the filtered row is its first pixel and zeros.
                 self.deflate.bytes(&[SUB, row[0], row[1], row[2]]);
                 self.deflate.zeros((stride - 3) as u64);
@@ -113,6 +127,25 @@ mod tests {
     fn decode(png: &[u8]) -> Image {
         let img = image::load_from_memory_with_format(png, image::ImageFormat::Png).expect("decodes").to_rgb8();
         Image { width: img.width(), height: img.height(), rgb: img.into_raw() }
+    }
+
+    #[test]
+    fn rows_known_flat_are_coded_as_read() {
+        // Background above and below a drawn band: the file is the same whether the band is
+        // given or every row is read.
+        let (w, h) = (31u32, 20u32);
+        let mut rgb: Vec<u8> = [7u8, 8, 9].repeat((w * h) as usize);
+        for y in 6..13 {
+            for x in y..w as usize {
+                rgb[(y * w as usize + x) * 3..][..3].copy_from_slice(&[(x * 8) as u8, 90, (y * 11) as u8]);
+            }
+        }
+        let image = Image { width: w, height: h, rgb };
+        let (mut whole, mut band) = (Vec::new(), Vec::new());
+        PngWriter::default().encode(&image, &mut whole);
+        PngWriter::default().encode_rows(&image, 6..13, &mut band);
+        assert!(whole == band);
+        assert_eq!(decode(&band), image);
     }
 
     fn round_trip(image: &Image) -> usize {

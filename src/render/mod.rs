@@ -7,6 +7,7 @@ pub mod colour;
 pub mod splat;
 pub mod surface;
 
+use std::ops::Range;
 use std::sync::{Arc, Mutex};
 
 use tiny_skia::{Paint, PathBuilder, Pixmap, Stroke, Transform};
@@ -126,8 +127,10 @@ const SPARE_BUFFERS: usize = 4;
 
 impl Draft {
     /// Paints the frame into `buffer` if it has the right size (a recycled frame), else into a
-    /// new one; `splatter` holds the binning buffers between frames.
-    pub fn draw(&mut self, splatter: &mut Splatter, buffer: Option<Vec<u8>>) -> Image {
+    /// new one; `splatter` holds the binning buffers between frames. Also returns the rows
+    /// that may differ from the background: every other row is background only, which the
+    /// encoders then need not read.
+    pub fn draw(&mut self, splatter: &mut Splatter, buffer: Option<Vec<u8>>) -> (Image, Range<usize>) {
         let (w, h) = (self.width as usize, self.height as usize);
         let mut rgb = buffer.filter(|b| b.len() == w * h * 3).unwrap_or_else(|| vec![0; w * h * 3]);
         fill(&mut rgb, w, self.background);
@@ -140,8 +143,12 @@ impl Draft {
                 camera.project_plane(&c.x, &c.y, &mut made.x, &mut made.y);
                 colours.colours_of(&c.densities, &c.fluids, &c.ids, &mut made.rgb);
                 let radius = radius * camera.scale_at_centre();
-                if splatter.paint_flat_by_id(&mut rgb, (w, h), radius, &c.ids, (&made.x, &made.y), &made.rgb) {
-                    return Image { width: self.width, height: self.height, rgb };
+                if let Some(rows) =
+                    splatter.paint_flat_by_id(&mut rgb, (w, h), radius, &c.ids, (&made.x, &made.y), &made.rgb)
+                {
+                    // An outline can cover any row.
+                    let rows = if self.outline.is_empty() { rows } else { 0..h };
+                    return (Image { width: self.width, height: self.height, rgb }, rows);
                 }
             }
             discs_by_id(
@@ -155,7 +162,7 @@ impl Draft {
         }
         // Drawn beside the simulation (the output queue's job): in order.
         splatter.paint(&mut rgb, w, h, &self.buffers.discs, self.style, Threads::One);
-        Image { width: self.width, height: self.height, rgb }
+        (Image { width: self.width, height: self.height, rgb }, 0..h)
     }
 }
 
@@ -293,7 +300,7 @@ impl Renderer {
     pub fn render<V: Vector>(&mut self, view: &ParticleView<'_, V>, t: f64, buffer: Option<Vec<u8>>) -> Image {
         if let Some(mut draft) = self.prepare(view, t) {
             let mut splatter = std::mem::take(&mut self.splatter);
-            let image = draft.draw(&mut splatter, buffer);
+            let (image, _) = draft.draw(&mut splatter, buffer);
             self.splatter = splatter;
             return image;
         }

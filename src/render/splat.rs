@@ -2,6 +2,8 @@
 //! band paints the discs that touch it in the given order, so every pixel sees the same sequence
 //! of blends whatever the thread count: the image is bit-identical for any pool.
 
+use std::ops::Range;
+
 use rayon::prelude::*;
 
 use crate::scene::Rgb;
@@ -104,8 +106,9 @@ impl Splatter {
     /// Paints, in one thread, flat discs of one radius (pixels) given in slot order: slot `i`
     /// is painted `ids[i]`-th (the ids are `0..n`, each once), centred at `(xs[i], ys[i])`
     /// (NaN: not drawn) in `colours[i]`. The same image as [`Self::paint`] of the discs in id
-    /// order, without making them: each is placed as its stamp straight away. `false` (nothing
-    /// painted) when the radius is too large for stamps.
+    /// order, without making them: each is placed as its stamp straight away. Returns the
+    /// rows it painted in (`y0..y1`, empty when none), so encoders can take the others as
+    /// untouched; `None` (nothing painted) when the radius is too large for stamps.
     pub fn paint_flat_by_id(
         &mut self,
         rgb: &mut [u8],
@@ -114,21 +117,30 @@ impl Splatter {
         ids: &[u32],
         (xs, ys): (&[f32], &[f32]),
         colours: &[Rgb],
-    ) -> bool {
-        let Some(stamps) = Stamps::cached(&mut self.stamps, radius) else { return false };
+    ) -> Option<Range<usize>> {
+        let stamps = Stamps::cached(&mut self.stamps, radius)?;
         let reach = reach(radius);
         let (w, h) = (width as f32, height as f32);
         self.placed.clear();
         self.placed.resize(ids.len(), Placed::OFF);
+        // The lowest and highest centre placed: the painted rows lie within `reach` of them.
+        let (mut low, mut high) = (f32::INFINITY, f32::NEG_INFINITY);
         for (((&id, &x), &y), &colour) in ids.iter().zip(xs).zip(ys).zip(colours) {
             if reaches_image(x, y, reach, w, h) {
                 self.placed[id as usize] = stamps.place_at(x, y, colour);
+                (low, high) = (low.min(y), high.max(y));
             }
         }
         for p in self.placed.iter().filter(|p| p.stamp != Placed::OFF.stamp) {
             stamps.paint(rgb, width, 0, height, p);
         }
-        true
+        if low > high {
+            return Some(0..0);
+        }
+        // Saturating casts: a centre far past an edge gives 0 or the height.
+        let y0 = floor_pos(low - reach).min(height);
+        let y1 = (floor_pos(high + reach) + 1).min(height);
+        Some(y0..y1.max(y0))
     }
 
     /// Paints `discs` in order over `rgb` (`width × height`, 3 bytes a pixel).
@@ -707,7 +719,8 @@ mod tests {
         let (xs, ys, colours): (Vec<f32>, Vec<f32>, Vec<Rgb>) =
             (0..n).map(|i| centre(i).unwrap_or((f32::NAN, f32::NAN, [0; 3]))).collect();
         let mut by_id = vec![9u8; w * h * 3];
-        assert!(Splatter::default().paint_flat_by_id(&mut by_id, (w, h), radius, &ids, (&xs, &ys), &colours));
+        let rows = Splatter::default().paint_flat_by_id(&mut by_id, (w, h), radius, &ids, (&xs, &ys), &colours);
+        let rows = rows.expect("stamps for this radius");
         let mut discs = vec![Disc { x: f32::NAN, y: f32::NAN, radius, rgb: [0; 3], depth: 0.0, world_radius: 0.0 }; n];
         for (i, &id) in ids.iter().enumerate() {
             if let Some((x, y, rgb)) = centre(i) {
@@ -718,8 +731,26 @@ mod tests {
         Splatter::default().paint(&mut in_order, w, h, &discs, Style::Flat, Threads::One);
         assert!(in_order.iter().any(|&c| c != 9), "something painted");
         assert!(by_id == in_order, "placing by id differs from painting in id order");
+        assert_eq!(rows, 0..h, "discs past the top and bottom edges");
+        // Discs in a band across the middle: every changed row lies in the rows reported
+        // painted, which end near where the changes do (within the discs' reach of their
+        // centres, so the faint edge rows that blend to the same bytes leave a row or two).
+        let band: Vec<f32> = ys.iter().map(|y| 40.0 + y.rem_euclid(50.0)).collect();
+        let mut banded = vec![9u8; w * h * 3];
+        let rows = Splatter::default().paint_flat_by_id(&mut banded, (w, h), radius, &ids, (&xs, &band), &colours);
+        let rows = rows.expect("stamps for this radius");
+        let stride = w * 3;
+        let changed: Vec<usize> = (0..h).filter(|&y| banded[y * stride..][..stride].iter().any(|&c| c != 9)).collect();
+        let (first, last) = (changed[0], changed[changed.len() - 1]);
+        assert!(rows.start <= first && last < rows.end, "{rows:?} misses rows {first}..={last}");
+        assert!(first - rows.start <= 2 && rows.end - 1 - last <= 2, "{rows:?} is wider than {first}..={last}");
+        assert!(first >= 35 && last <= 95, "the band is where it was put: {first}..={last}");
+        // Discs all off the image paint no row.
+        let far = vec![-1000.0f32; n];
+        let none = Splatter::default().paint_flat_by_id(&mut by_id, (w, h), radius, &ids, (&far, &far), &colours);
+        assert_eq!(none.map(|r| r.is_empty()), Some(true));
         // A radius too large for stamps is left to `paint`.
-        assert!(!Splatter::default().paint_flat_by_id(&mut by_id, (w, h), 40.0, &ids, (&xs, &ys), &colours));
+        assert!(Splatter::default().paint_flat_by_id(&mut by_id, (w, h), 40.0, &ids, (&xs, &ys), &colours).is_none());
     }
 
     #[test]

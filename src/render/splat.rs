@@ -137,10 +137,11 @@ impl Splatter {
         if low > high {
             return Some(0..0);
         }
-        // Saturating casts: a centre far past an edge gives 0 or the height.
+        // Saturating casts: a centre far past an edge gives 0 or the height; low ≤ high keeps
+        // y0 ≤ y1.
         let y0 = floor_pos(low - reach).min(height);
         let y1 = (floor_pos(high + reach) + 1).min(height);
-        Some(y0..y1.max(y0))
+        Some(y0..y1)
     }
 
     /// Paints `discs` in order over `rgb` (`width × height`, 3 bytes a pixel).

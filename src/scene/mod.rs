@@ -13,7 +13,7 @@ use std::fmt;
 use std::path::Path;
 
 pub use builtin::{BUILTIN, Builtin, DEFAULT_SCENE, builtin};
-pub use schema::{ColourMode, DyeMix, Integrator, Placement, Projection, Shading, Solver, Surface, Walls};
+pub use schema::{ColourMode, DyeMix, Integrator, Placement, Projection, Shading, Shape, Solver, Style, Surface, Walls};
 pub use validate::MAX_SURFACE_NODES;
 
 /// sRGB colour, 8 bits per channel.
@@ -78,6 +78,32 @@ pub struct WorldSettings {
     pub walls: Walls,
     /// Spacing of the wall particles (with `walls = Particles`).
     pub wall_spacing: f32,
+    /// The round dish, with `shape = "dish"`.
+    pub dish: Option<Dish>,
+}
+
+/// A round dish inscribed in the box: the fluid stays within `radius` of the axis through
+/// `centre` along `axis` (z in 2D: a circle in the x–y plane; y in 3D: an upright cylinder).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Dish {
+    pub centre: [f32; 3],
+    pub radius: f32,
+    pub axis: usize,
+}
+
+impl Dish {
+    /// The dish inscribed in the box from `min` to `max`, in `dim` dimensions.
+    pub fn inscribed(min: [f32; 3], max: [f32; 3], dim: usize) -> Dish {
+        let centre = std::array::from_fn(|a| 0.5 * (min[a] + max[a]));
+        let axis = if dim == 2 { 2 } else { 1 };
+        let radius = (0..dim).filter(|&a| a != axis).map(|a| 0.5 * (max[a] - min[a])).fold(f32::INFINITY, f32::min);
+        Dish { centre, radius, axis }
+    }
+
+    /// Distance from the axis of point `p` (its components off the axis).
+    pub fn distance(&self, p: [f32; 3], dim: usize) -> f32 {
+        (0..dim).filter(|&a| a != self.axis).map(|a| (p[a] - self.centre[a]).powi(2)).sum::<f32>().sqrt()
+    }
 }
 
 #[derive(Clone, Debug)]
@@ -168,6 +194,7 @@ pub struct RenderSettings {
     pub dye_mix: DyeMix,
     /// The light `dye_mix = "absorb"` filters.
     pub lamp: Rgb,
+    pub style: Style,
 }
 
 impl RenderSettings {

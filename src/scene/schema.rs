@@ -58,6 +58,27 @@ pub struct RawWorld {
     pub gravity_rotation: Option<f64>,
     pub walls: Option<Walls>,
     pub wall_spacing: Option<f64>,
+    pub shape: Option<Shape>,
+}
+
+/// The container's shape.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Shape {
+    /// The box from `box_min` to `box_max`.
+    Box,
+    /// A round dish inscribed in the box: a circle in 2D, in 3D an upright cylinder (axis y).
+    Dish,
+}
+
+/// How a frame is drawn.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Style {
+    /// Particles, surfaces and shading as the other `[render]` keys say.
+    Plain,
+    /// An overhead projector: the lamp's light through the dyed liquid, glowing, the dish vignetted.
+    Projector,
 }
 
 /// Which SPH method advances the fluid.
@@ -190,6 +211,7 @@ pub struct RawRender {
     pub shading: Option<Shading>,
     pub dye_mix: Option<DyeMix>,
     pub lamp: Option<String>,
+    pub style: Option<Style>,
 }
 
 /// How `colour = "dye"` turns a particle's dye concentrations into a colour.

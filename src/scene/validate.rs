@@ -11,10 +11,10 @@ use toml::de::DeTable;
 use super::locate::{KeyPath, Seg, entry_spans, line_col, path_at, span_of};
 use super::recover;
 use super::schema::{
-    DyeMix, Integrator, Placement, Projection, RawOutline, RawRender, RawScene, Shading, Solver, Surface, Walls,
+    DyeMix, Integrator, Placement, Projection, RawOutline, RawRender, RawScene, Shading, Shape, Solver, Style, Surface, Walls,
 };
 use super::{
-    Barrier, Block, ColourMode, Diagnostic, Fill, Fluid, MAX_PARTICLES, RenderSettings, Rgb, Scene, SceneError,
+    Barrier, Block, Dish, ColourMode, Diagnostic, Fill, Fluid, MAX_PARTICLES, RenderSettings, Rgb, Scene, SceneError,
     TimeSettings, WorldSettings,
 };
 
@@ -320,6 +320,7 @@ impl Checker {
                 .unwrap_or(0.0),
             walls: Walls::Reflect,
             wall_spacing: 0.0,
+            dish: (w.shape == Some(Shape::Dish)).then(|| Dish::inscribed(box_min, box_max, dim)),
         };
         let mut world = world;
 
@@ -816,6 +817,7 @@ impl Checker {
             // Set by `dye_render`.
             dye_mix: DyeMix::Absorb,
             lamp: [255, 255, 255],
+            style: r.style.unwrap_or(Style::Plain),
         }
     }
 }

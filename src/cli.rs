@@ -500,6 +500,20 @@ fn check(arg: &str) -> Result<()> {
         plural(scene.blocks.len()),
         num(scene.fluids[0].h.into())
     );
+    if !scene.timeline.is_empty() {
+        let t = &scene.timeline;
+        println!(
+            "  timeline: {} event{}, {} track{}, {} modulation{}; room for {} particles ({} more than the blocks place)",
+            t.events.len(),
+            plural(t.events.len()),
+            t.tracks.len(),
+            plural(t.tracks.len()),
+            t.modulations.len(),
+            plural(t.modulations.len()),
+            scene.capacity(),
+            scene.capacity() - n
+        );
+    }
     let steps = scene.steps();
     let at_least = if scene.time.adaptive.is_some() { "at least " } else { "" };
     println!(

@@ -84,7 +84,7 @@ pub fn memory_estimate(scene: &Scene, draws_frames: bool) -> u64 {
     // Dyes: each dye's array and its sort copy; the rates of up to 4 dyes, m/ρ and κ.
     let per_particle = per_particle + if scene.dyes.is_empty() { 0 } else { 8 * scene.dyes.len() as u64 + 24 };
     let frame = u64::from(scene.render.width) * u64::from(scene.render.height) * 4;
-    scene.particle_count().saturating_mul(per_particle) + if draws_frames { 8 * frame } else { 0 }
+    scene.capacity().saturating_mul(per_particle) + if draws_frames { 8 * frame } else { 0 }
 }
 
 /// Pixels across one particle's disc or sphere at the centre of the view.
@@ -120,7 +120,7 @@ pub fn check_fits(scene: &Scene, plan: &OutputPlan) -> Result<(), RunError> {
     if let Some(available) = available_memory()
         && needed > available / 10 * 9
     {
-        return Err(RunError::TooLarge { particles: scene.particle_count(), needed, available });
+        return Err(RunError::TooLarge { particles: scene.capacity(), needed, available });
     }
     Ok(())
 }
@@ -239,8 +239,16 @@ fn dump<V: Vector>(view: &ParticleView<'_, V>, time: f64, time_decimals: usize, 
     let cols = 2 * dim + 1;
     let mut values = vec![0.0f32; view.len() * cols];
     let mut fluids = vec![0u16; view.len()];
+    // Rows in id order: a particle's row is its rank among the ids (its id, unless a timeline
+    // has added or removed particles).
+    let mut by_id: Vec<(u32, u32)> = view.ids.iter().enumerate().map(|(slot, &id)| (id, slot as u32)).collect();
+    by_id.sort_unstable();
+    let mut rank = vec![0u32; view.len()];
+    for (r, &(_, slot)) in by_id.iter().enumerate() {
+        rank[slot as usize] = r as u32;
+    }
     for i in 0..view.len() {
-        let id = view.ids[i] as usize;
+        let id = rank[i] as usize;
         let row = &mut values[id * cols..(id + 1) * cols];
         row[..dim].copy_from_slice(&view.position(i).to_xyz()[..dim]);
         row[dim..2 * dim].copy_from_slice(&view.velocity(i).to_xyz()[..dim]);
@@ -250,8 +258,8 @@ fn dump<V: Vector>(view: &ParticleView<'_, V>, time: f64, time_decimals: usize, 
     let k = view.dye_count();
     let mut dyes = vec![0.0f32; view.len() * k];
     for d in 0..k {
-        for (&id, &c) in view.ids.iter().zip(view.concentrations(d)) {
-            dyes[id as usize * k + d] = c;
+        for (&r, &c) in rank.iter().zip(view.concentrations(d)) {
+            dyes[r as usize * k + d] = c;
         }
     }
     Dump { time, time_decimals, dimensions: dim, values, fluids, dye_names: dye_names.to_vec(), dyes }

@@ -54,7 +54,7 @@ impl ColourMap {
             ColourMode::Velocity => ColourMap::Velocity { inv_vmax: 1.0 / r.vmax },
             ColourMode::Fixed => ColourMap::Fixed(r.fixed_colour),
             ColourMode::Fluid => ColourMap::PerFluid(scene.fluids.iter().map(|f| f.colour).collect()),
-            ColourMode::Random => ColourMap::PerParticle(random_colours(scene.seed, scene.particle_count() as usize)),
+            ColourMode::Random => ColourMap::PerParticle(random_colours(scene.seed, scene.capacity() as usize)),
             ColourMode::Dye => ColourMap::Dye(Box::new(DyeColours::new(scene))),
             ColourMode::Black => ColourMap::Fixed([0, 0, 0]),
             ColourMode::Red => ColourMap::Fixed([255, 0, 0]),

@@ -187,7 +187,8 @@ fn discs_by_id(
 ) {
     let unseen = Disc { x: f32::NAN, y: f32::NAN, radius: 0.0, rgb: [0; 3], depth: 0.0, world_radius: 0.0 };
     discs.clear();
-    discs.resize(ids.len(), unseen);
+    // Ids are 0..n, or sparser once a timeline has added and removed particles.
+    discs.resize(ids.iter().copied().max().map_or(0, |m| m as usize + 1), unseen);
     for (i, &id) in ids.iter().enumerate() {
         if let Some(p) = camera.project(position(i)) {
             discs[id as usize] = disc(&p, colour(i), 0.0, radius);

@@ -124,7 +124,8 @@ impl Splatter {
         let reach = reach(radius);
         let (w, h) = (width as f32, height as f32);
         self.placed.clear();
-        self.placed.resize(ids.len(), Placed::OFF);
+        // Ids are 0..n, or sparser once a timeline has added and removed particles.
+        self.placed.resize(ids.iter().copied().max().map_or(0, |m| m as usize + 1), Placed::OFF);
         // The lowest and highest centre placed: the painted rows lie within `reach` of them.
         let (mut low, mut high) = (f32::INFINITY, f32::NEG_INFINITY);
         for (((&id, &x), &y), &colour) in ids.iter().zip(xs).zip(ys).zip(colours) {

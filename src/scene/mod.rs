@@ -7,6 +7,7 @@ mod locate;
 mod recover;
 pub mod reference;
 mod schema;
+pub mod timeline;
 mod validate;
 
 use std::fmt;
@@ -39,6 +40,8 @@ pub struct Scene {
     /// At most [`MAX_DYES`]; none: the simulation carries no dye arrays.
     pub dyes: Vec<Dye>,
     pub render: RenderSettings,
+    /// The show's `[[event]]`s, `[[track]]`s and `[[modulate]]`s (empty for most scenes).
+    pub timeline: timeline::Timeline,
 }
 
 /// Most `[[dye]]` tables a scene may have.
@@ -80,6 +83,10 @@ pub struct WorldSettings {
     pub wall_spacing: f32,
     /// The round dish, with `shape = "dish"`.
     pub dish: Option<Dish>,
+    /// Depth of a top-view (2D) layer of liquid on the dish's glass: its bottom drag.
+    pub depth: Option<f32>,
+    /// Most particles the run can hold at once (the scene's blocks plus what events add).
+    pub capacity: u64,
 }
 
 /// A round dish inscribed in the box: the fluid stays within `radius` of the axis through
@@ -321,6 +328,12 @@ impl Scene {
 
     pub fn particle_count(&self) -> u64 {
         self.blocks.iter().map(|b| b.particle_count(self.dimensions)).sum()
+    }
+
+    /// Most particles a run holds at once: the blocks', plus every particle the timeline's
+    /// drops and pours can add.
+    pub fn capacity(&self) -> u64 {
+        self.particle_count().max(self.world.capacity)
     }
 
     /// Number of steps: duration / dt, rounded, at least 1.

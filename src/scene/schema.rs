@@ -25,6 +25,119 @@ pub struct RawScene {
     pub dye: Vec<RawDye>,
     #[serde(default)]
     pub render: RawRender,
+    #[serde(default)]
+    pub event: Vec<RawEvent>,
+    #[serde(default)]
+    pub track: Vec<RawTrack>,
+    #[serde(default)]
+    pub modulate: Vec<RawModulate>,
+    pub auto: Option<RawAuto>,
+}
+
+/// The kinds of `[[event]]`.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum EventKind {
+    Drop,
+    Pour,
+    Stir,
+    Push,
+    Rotate,
+    Tilt,
+    Press,
+    Drain,
+    Clear,
+    Set,
+    Lamp,
+}
+
+impl EventKind {
+    pub const ALL: [(&'static str, EventKind); 11] = [
+        ("drop", EventKind::Drop),
+        ("pour", EventKind::Pour),
+        ("stir", EventKind::Stir),
+        ("push", EventKind::Push),
+        ("rotate", EventKind::Rotate),
+        ("tilt", EventKind::Tilt),
+        ("press", EventKind::Press),
+        ("drain", EventKind::Drain),
+        ("clear", EventKind::Clear),
+        ("set", EventKind::Set),
+        ("lamp", EventKind::Lamp),
+    ];
+
+    pub fn name(self) -> &'static str {
+        Self::ALL.iter().find(|(_, k)| *k == self).map_or("?", |(n, _)| n)
+    }
+}
+
+/// One `[[event]]` as written: every key of every kind, each checked against the kind.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawEvent {
+    pub kind: Option<EventKind>,
+    pub name: Option<String>,
+    pub at: Option<f64>,
+    pub duration: Option<f64>,
+    pub ease: Option<super::timeline::Ease>,
+    pub fluid: Option<String>,
+    pub dye: Option<String>,
+    pub dyes: Option<BTreeMap<String, f64>>,
+    pub centre: Option<Vec<f64>>,
+    pub radius: Option<f64>,
+    pub count: Option<i64>,
+    pub jitter: Option<f64>,
+    pub direction: Option<Vec<f64>>,
+    pub speed: Option<f64>,
+    pub width: Option<f64>,
+    pub rate: Option<f64>,
+    pub field: Option<super::timeline::FieldShape>,
+    pub strength: Option<f64>,
+    pub falloff: Option<super::timeline::Falloff>,
+    pub path: Option<Vec<Vec<f64>>>,
+    pub scale: Option<f64>,
+    pub grip: Option<f64>,
+    pub omega: Option<f64>,
+    pub angle: Option<f64>,
+    pub towards: Option<f64>,
+    pub gap: Option<f64>,
+    pub viscosity: Option<f64>,
+    pub colour: Option<String>,
+    pub colours: Option<Vec<String>>,
+    pub period: Option<f64>,
+    pub brightness: Option<f64>,
+}
+
+/// `[[track]] event = "hand", param = "strength", keys = [[0, 0.1], [4, 0.3]]`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawTrack {
+    pub event: String,
+    pub param: String,
+    pub keys: Vec<Vec<f64>>,
+}
+
+/// `[[modulate]] wav = "beat.wav", band = [40, 160], event = "hand", param = "strength"`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawModulate {
+    pub wav: String,
+    pub event: String,
+    pub param: String,
+    pub band: Option<Vec<f64>>,
+    pub gain: Option<f64>,
+    pub attack: Option<f64>,
+    pub release: Option<f64>,
+}
+
+/// `auto = { every = 2.5, kinds = ["drop", "stir"], seed = 7 }`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawAuto {
+    pub every: f64,
+    pub kinds: Option<Vec<EventKind>>,
+    pub seed: Option<u64>,
+    pub from: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -59,6 +172,7 @@ pub struct RawWorld {
     pub walls: Option<Walls>,
     pub wall_spacing: Option<f64>,
     pub shape: Option<Shape>,
+    pub depth: Option<f64>,
 }
 
 /// The container's shape.

@@ -2,6 +2,7 @@
 //! and consistency check, all collected (not just the first) and located in the text.
 
 mod dyes;
+mod timeline;
 
 use std::ops::Range;
 
@@ -11,7 +12,7 @@ use toml::de::DeTable;
 use super::locate::{KeyPath, Seg, entry_spans, line_col, path_at, span_of};
 use super::recover;
 use super::schema::{
-    DyeMix, Integrator, Placement, Projection, RawOutline, RawRender, RawScene, Shading, Shape, Solver, Style, Surface, Walls,
+    DyeMix, EventKind, Integrator, Placement, Projection, RawOutline, RawRender, RawScene, Shading, Shape, Solver, Style, Surface, Walls,
 };
 use super::{
     Barrier, Block, Dish, ColourMode, Diagnostic, Fill, Fluid, MAX_PARTICLES, RenderSettings, Rgb, Scene, SceneError,
@@ -321,6 +322,8 @@ impl Checker {
             walls: Walls::Reflect,
             wall_spacing: 0.0,
             dish: (w.shape == Some(Shape::Dish)).then(|| Dish::inscribed(box_min, box_max, dim)),
+            depth: w.depth.map(|d| self.positive(KeyPath::table("world", "depth"), d)),
+            capacity: 0,
         };
         let mut world = world;
 
@@ -347,6 +350,19 @@ impl Checker {
         let mut render = self.render(&raw.render, dim, &fluids, &blocks, &world, &time);
         self.dye_render(&raw.render, &dyes, &mut render);
 
+        let initial = blocks.iter().map(|b| estimate_count(b, dim)).fold(0u64, u64::saturating_add);
+        let cx = timeline::Context {
+            dim,
+            fluids: &fluids,
+            dyes: &dyes,
+            world: &world,
+            duration: time.duration,
+            seed: raw.seed.unwrap_or(1),
+            fps: render.fps,
+            initial,
+        };
+        let (timeline, capacity) = self.timeline(&raw, &cx);
+        world.capacity = capacity;
         let name = raw.name.unwrap_or_else(|| {
             std::path::Path::new(origin)
                 .file_stem()
@@ -367,6 +383,7 @@ impl Checker {
             barriers,
             dyes,
             render,
+            timeline,
         }
     }
 
@@ -382,6 +399,22 @@ impl Checker {
         }
         if world.walls == Walls::Reflect && solver == Solver::Isph {
             self.err(p("walls"), "solver = \"isph\" needs walls = \"particles\" (its pressure equation takes the walls' pressure from them)");
+        }
+        if world.dish.is_some() {
+            if world.walls == Walls::Periodic {
+                self.err(p("walls"), "a dish has a wall all round; it cannot be periodic");
+            }
+            if !raw.barrier.is_empty() {
+                self.err(KeyPath::entry("barrier", 0, "x"), "a round dish has no barriers");
+            }
+            let turns = raw.event.iter().any(|e| e.kind == Some(EventKind::Rotate))
+                || raw.auto.as_ref().is_some_and(|a| a.kinds.as_ref().is_some_and(|k| k.contains(&EventKind::Rotate)));
+            if turns && world.walls == Walls::Particles {
+                self.err(
+                    p("walls"),
+                    "a turning dish needs walls = \"reflect\" (wall particles stand still, so they would brake the rim)",
+                );
+            }
         }
         if world.walls == Walls::Periodic {
             if solver != Solver::Wcsph {
@@ -509,8 +542,13 @@ impl Checker {
     }
 
     fn blocks(&mut self, raw: &RawScene, fluids: &[Fluid], world: &WorldSettings, dim: usize) -> Vec<Block> {
-        if raw.block.is_empty() {
-            self.err(KeyPath::key("block"), "a scene needs at least one [[block]] of particles");
+        let adds = raw.event.iter().any(|e| matches!(e.kind, Some(EventKind::Drop | EventKind::Pour)))
+            || raw.auto.as_ref().is_some_and(|a| a.kinds.as_ref().is_none_or(|k| k.contains(&EventKind::Drop)));
+        if raw.block.is_empty() && !adds {
+            self.err(
+                KeyPath::key("block"),
+                "a scene needs at least one [[block]] of particles, or an [[event]] that adds some (a drop or a pour)",
+            );
         }
         let mut blocks = Vec::new();
         let mut total: u64 = 0;
@@ -754,7 +792,10 @@ impl Checker {
         let g = (world.gravity.iter().map(|g| g * g).sum::<f32>()).sqrt();
         let free_fall = (2.0 * g * (world.box_max[1] - world.box_min[1])).sqrt();
         let default_vmax = if free_fall.is_finite() && free_fall > 0.0 { free_fall } else { 1.0 };
-        let default_diameter = blocks.first().map_or(0.01, |b| b.mean_spacing(dim));
+        let default_diameter = blocks.first().map_or_else(
+            || fluids.first().map_or(0.01, |f| (f.particle_mass / f.rest_density).powf(1.0 / dim as f32)),
+            |b| b.mean_spacing(dim),
+        );
         let box_outline = match r.box_outline.as_deref() {
             None | Some("none") => None,
             Some(s) => Some(self.colour(p("box_outline"), s)),

@@ -15,6 +15,71 @@ pub struct Boundaries<V: Vector> {
     pub barriers: Vec<f32>,
     /// No walls: a particle leaving through a face comes back through the opposite one.
     pub periodic: bool,
+    /// A round dish inside the box, turning or not.
+    pub dish: Option<DishWall<V>>,
+}
+
+/// The wall of a round dish: the fluid stays within `radius` of the axis through `centre`
+/// along axis `axis` (z in 2D); it turns at `omega` rad/s, so a particle it reflects keeps the
+/// wall's own velocity ω × r plus its reflected relative velocity.
+#[derive(Clone, Copy, Debug)]
+pub struct DishWall<V: Vector> {
+    pub centre: V,
+    pub radius: f32,
+    pub axis: usize,
+    pub omega: f32,
+}
+
+impl<V: Vector> DishWall<V> {
+    /// The offset from the axis (its component along the axis zeroed).
+    #[inline]
+    pub fn offset(&self, p: V) -> V {
+        let mut r = p - self.centre;
+        if self.axis < V::DIM {
+            r.set_axis(self.axis, 0.0);
+        }
+        r
+    }
+
+    /// The plane's two axes: (x, y) in 2D, (z, x) in 3D about y, so that a positive ω turns
+    /// counter-clockwise seen from the camera above.
+    #[inline]
+    pub fn plane(&self) -> (usize, usize) {
+        if V::DIM == 2 { (0, 1) } else { (2, 0) }
+    }
+
+    /// The velocity of the dish (wall and glass) at `p`: ω × r.
+    #[inline]
+    pub fn velocity(&self, p: V) -> V {
+        let r = self.offset(p);
+        let (a, b) = self.plane();
+        let mut v = V::ZERO;
+        v.set_axis(a, -self.omega * r.axis(b));
+        v.set_axis(b, self.omega * r.axis(a));
+        v
+    }
+
+    /// Moves a particle outside the dish back onto its wall along the radius and reflects its
+    /// velocity relative to the wall (normal part flipped), damped by `damping`.
+    #[inline]
+    fn collide(&self, pos: &mut V, vel: &mut V, damping: f32) {
+        let r = self.offset(*pos);
+        let d2 = r.length_squared();
+        if d2 < self.radius * self.radius {
+            return;
+        }
+        let d = d2.sqrt();
+        let normal = if d > 0.0 { r * (1.0 / d) } else { V::ZERO };
+        // Just inside, so that the strict check of the next step passes.
+        *pos -= normal * (d - self.radius * (1.0 - 1e-6));
+        let wall = self.velocity(*pos);
+        let mut rel = *vel - wall;
+        let vn = rel.dot(normal);
+        if vn > 0.0 {
+            rel -= normal * (2.0 * vn);
+        }
+        *vel = wall + rel * damping;
+    }
 }
 
 impl<V: Vector> Boundaries<V> {
@@ -65,6 +130,9 @@ impl<V: Vector> Boundaries<V> {
             let x = pos.axis(0);
             pos.set_axis(0, if old.axis(0) <= b { x.min(b) } else { x.max(b.next_up()) });
         }
+        if let Some(dish) = &self.dish {
+            dish.collide(pos, vel, self.damping);
+        }
     }
 }
 
@@ -94,6 +162,7 @@ mod tests {
             damping: 0.5,
             barriers: vec![],
             periodic: false,
+            dish: None,
         }
     }
 
@@ -118,6 +187,7 @@ mod tests {
             damping: 1.0,
             barriers: vec![],
             periodic: false,
+            dish: None,
         };
         let old = Vec3::splat(0.95);
         let mut vel = Vec3::new(1.0, 2.0, 3.0);
@@ -141,6 +211,24 @@ mod tests {
         let mut pos = old + vel * 0.05;
         b.collide(old, &mut pos, &mut vel);
         assert!(pos.x <= 0.0 && pos.y >= -1.0, "{pos}");
+    }
+
+    #[test]
+    fn dish_reflects_relative_to_its_turning_wall() {
+        let mut b = walls2();
+        b.damping = 1.0;
+        b.dish = Some(DishWall { centre: Vec2::ZERO, radius: 0.5, axis: 2, omega: 2.0 });
+        // Moving straight out through the rim at (0.5, 0): back on the rim, the radial part
+        // flipped, the wall's ω r = 1 m/s along +y kept.
+        let old = Vec2::new(0.45, 0.0);
+        let mut vel = Vec2::new(1.0, 1.0);
+        let mut pos = Vec2::new(0.55, 0.1);
+        b.collide(old, &mut pos, &mut vel);
+        assert!((pos.length() - 0.5).abs() < 1e-5 && pos.length() < 0.5, "{pos}");
+        let n = pos.normalize();
+        let wall = Vec2::new(-n.y, n.x) * 1.0;
+        assert!((vel - wall).dot(n) < 0.0, "moves inward relative to the wall: {vel}");
+        assert!(((vel - wall).length() - (Vec2::new(1.0, 1.0) - wall).length()).abs() < 1e-5);
     }
 
     #[test]

@@ -146,6 +146,38 @@ impl Dyes {
         if self.max_diffusion > 0.0 { DIFFUSION_LIMIT * self.h2 / self.max_diffusion } else { f32::INFINITY }
     }
 
+    /// Appends `count` particles with concentrations `c` (one per dye).
+    pub(super) fn push(&mut self, count: usize, c: &[f32]) {
+        for (k, ck) in self.c.iter_mut().enumerate() {
+            let n = ck.len() - LANES;
+            ck.truncate(n);
+            ck.resize(n + count, c.get(k).copied().unwrap_or(0.0));
+            ck.resize(n + count + LANES, 0.0);
+        }
+    }
+
+    /// Keeps the particles `keep` marks, in order.
+    pub(super) fn retain(&mut self, keep: &[bool]) {
+        for ck in &mut self.c {
+            let mut w = 0;
+            for (r, &k) in keep.iter().enumerate() {
+                if k {
+                    ck[w] = ck[r];
+                    w += 1;
+                }
+            }
+            ck.truncate(w);
+            ck.resize(w + LANES, 0.0);
+        }
+    }
+
+    /// Room for `capacity` particles in every array the sort swaps.
+    pub(super) fn reserve(&mut self, capacity: usize) {
+        for ck in self.c.iter_mut().chain(self.scratch.iter_mut()) {
+            ck.reserve_exact((capacity + LANES).saturating_sub(ck.len()));
+        }
+    }
+
     /// Reorders the concentrations like the other per-particle arrays: slot `s` takes the
     /// value that was at `order[s]`.
     pub(super) fn permute(&mut self, order: &[u32]) {

@@ -158,6 +158,20 @@ impl<V: Vector> Block<'_, V> {
                 }
             }
         }
+        if let Some(dish) = &walls.dish {
+            let r2 = dish.radius * dish.radius;
+            let c = dish.centre.to_xyz();
+            for j in 0..len {
+                let mut d2 = 0.0;
+                for d in 0..V::DIM {
+                    if d != dish.axis {
+                        let o = p[d][j] - c[d];
+                        d2 += o * o;
+                    }
+                }
+                inside[j] &= d2 < r2;
+            }
+        }
         for j in 0..len {
             if !inside[j] {
                 let (mut pv, mut uv) = (V::from_fn(|d| p[d][j]), V::from_fn(|d| u[d][j]));
@@ -253,6 +267,7 @@ mod tests {
             damping: 1.0,
             barriers: vec![],
             periodic: false,
+            dish: None,
         };
         let (x0, v0, g, dt) = (Vec2::new(0.1, 2.0), Vec2::new(0.5, 3.0), Vec2::new(0.0, -9.8), 0.004f32);
         let mut x = [vec![x0.x], vec![x0.y], vec![]];
@@ -292,6 +307,7 @@ mod scheme_tests {
             damping: 1.0,
             barriers: vec![],
             periodic: false,
+            dish: None,
         };
         let error = |leapfrog: bool, steps: usize| {
             let omega = 1.0f32;

@@ -265,6 +265,11 @@ impl<V: Vector> Isph<V> {
         self.previous = by_id;
     }
 
+    /// Changes fluid `f`'s viscosity μ (a timeline's `set`).
+    pub fn set_viscosity(&mut self, f: usize, viscosity: f32) {
+        self.fluids[f].viscosity = viscosity;
+    }
+
     pub fn fluid(&self, f: u16) -> &IsphFluid {
         &self.fluids[f as usize]
     }

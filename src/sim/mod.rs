@@ -18,6 +18,7 @@ mod lanes;
 pub mod muller2003;
 mod multiphase;
 pub mod placement;
+mod show;
 mod vector;
 pub mod wcsph;
 
@@ -211,6 +212,10 @@ pub struct World<V: Vector> {
     sound_speed: f32,
     kinematic_viscosity: f32,
     timings: PhaseTimes,
+    /// The scene's timeline, if it has one.
+    show: Option<Box<show::Show>>,
+    /// Most particles the run holds at once.
+    capacity: usize,
     _dim: PhantomData<V>,
 }
 
@@ -275,7 +280,11 @@ impl<V: Vector> Method<V> {
         (w.walls == Walls::Particles).then(|| {
             let layers = (h / w.wall_spacing).ceil() as usize;
             let barriers: Vec<f32> = scene.barriers.iter().map(|b| b.x).collect();
-            WallParticles::new(V::from_xyz(w.box_min), V::from_xyz(w.box_max), w.wall_spacing, layers, &barriers)
+            let (min, max) = (V::from_xyz(w.box_min), V::from_xyz(w.box_max));
+            match w.dish {
+                Some(d) => WallParticles::dish(min, max, w.wall_spacing, layers, (d.centre, d.radius, d.axis)),
+                None => WallParticles::new(min, max, w.wall_spacing, layers, &barriers),
+            }
         })
     }
 
@@ -539,7 +548,7 @@ impl<V: Vector> World<V> {
         }
         let mut mass: Vec<f32> = init.fluids.iter().map(|&f| scene.fluids[f as usize].particle_mass).collect();
         mass.resize(n + LANES, 0.0);
-        Self {
+        let mut world = Self {
             n,
             x: split(&init.positions, LANES),
             v: split(&init.velocities, LANES),
@@ -566,6 +575,12 @@ impl<V: Vector> World<V> {
                 damping: w.wall_damping,
                 barriers: Vec::new(),
                 periodic: w.walls == Walls::Periodic,
+                dish: w.dish.map(|d| boundary::DishWall {
+                    centre: V::from_xyz(d.centre),
+                    radius: d.radius,
+                    axis: d.axis,
+                    omega: 0.0,
+                }),
             },
             barriers: scene.barriers.iter().map(|b| Barrier { x: b.x, release_at: b.release_at }).collect(),
             gravity: w.gravity,
@@ -597,8 +612,16 @@ impl<V: Vector> World<V> {
             },
             kinematic_viscosity: scene.fluids.iter().map(|f| f.viscosity / f.rest_density).fold(0.0, f32::max),
             timings: PhaseTimes::default(),
+            show: show::Show::new(scene, n as u32).map(Box::new),
+            capacity: (scene.world.capacity as usize).max(n),
             _dim: PhantomData,
+        };
+        if world.show.is_some() {
+            world.reserve_capacity(world.capacity);
+            world.sync_show(0.0);
+            world.play_events();
         }
+        world
     }
 
     pub fn len(&self) -> usize {
@@ -646,6 +669,12 @@ impl<V: Vector> World<V> {
 
     /// Gravity at time `t`: the scene's vector turned about the view axis by ω·t.
     pub fn gravity_at(&self, t: f64) -> V {
+        let tilt = self.show.as_ref().map_or(V::ZERO, |s| s.tilt::<V>(self.gravity, t));
+        self.turned_gravity(t) + tilt
+    }
+
+    /// The scene's gravity turned by its rotation at `t`.
+    fn turned_gravity(&self, t: f64) -> V {
         let g = glam::Vec3::from_array(self.gravity);
         if self.gravity_rotation == 0.0 {
             return V::from_xyz(self.gravity);
@@ -664,6 +693,9 @@ impl<V: Vector> World<V> {
             return Ok(());
         }
         let t0 = Instant::now();
+        if self.show.is_some() {
+            self.sync_show(self.time());
+        }
         self.sort_into_cells();
         let t1 = Instant::now();
         let n = self.n;
@@ -694,7 +726,10 @@ impl<V: Vector> World<V> {
             let g = f64::from(glam::Vec3::from_array(self.gravity).length());
             let total_mass: f64 = self.mass[..n].iter().map(|&m| f64::from(m)).sum();
             self.energy_per_turn = total_mass * g * diagonal;
-            self.energy_available = self.kinetic_energy() + self.energy_per_turn + self.internal_energy();
+            self.energy_available = self.kinetic_energy()
+                + self.energy_per_turn
+                + self.internal_energy()
+                + self.show_energy(self.capacity);
         }
         let t2 = Instant::now();
         let gravity = self.gravity_at(self.time());
@@ -713,6 +748,8 @@ impl<V: Vector> World<V> {
                 w.prepare(&state, gravity, acc, n)
             }
         };
+        let pulled = self.show_forces(t);
+        let max_accel2 = max_accel2.max(pulled);
         let t3 = Instant::now();
         self.timings.grid += (t1 - t0).as_secs_f64();
         self.timings.density += (t2 - t1).as_secs_f64();
@@ -881,6 +918,10 @@ impl<V: Vector> World<V> {
         self.time += f64::from(dt);
         self.last_dt = dt;
         self.forces_fresh = false;
+        if report.blowup.is_none() && self.show.is_some() {
+            self.sync_show(self.time());
+            self.play_events();
+        }
         match report.blowup {
             None => {
                 self.max_speed = report.max_speed2.sqrt();

@@ -61,6 +61,11 @@ impl Muller2003 {
         (c.stiffness, c.rest_density)
     }
 
+    /// Changes fluid `f`'s viscosity μ (a timeline's `set`).
+    pub fn set_viscosity(&mut self, f: usize, viscosity: f32) {
+        self.fluids[f].viscosity = viscosity;
+    }
+
     /// The largest rest density of the fluids.
     pub fn max_rest_density(&self) -> f32 {
         self.fluids.iter().map(|f| f.rest_density).fold(0.0, f32::max)

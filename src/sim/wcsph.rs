@@ -146,6 +146,45 @@ impl<V: Vector> WallParticles<V> {
         }
     }
 
+    /// Walls for a round dish of `radius` about the axis through `centre` along `axis`,
+    /// inscribed in the box `min`..`max`: `layers` rings outside the rim (in 3D at every
+    /// level of the box, plus the floor and ceiling layers out to the outer ring).
+    pub fn dish(min: V, max: V, spacing: f32, layers: usize, (centre, radius, axis): ([f32; 3], f32, usize)) -> Self {
+        let mut walls = Self::new(min, max, spacing, layers, &[]);
+        let reach = radius + layers as f32 * spacing;
+        let planar = |p: &[f32; 3]| -> f32 {
+            (0..V::DIM).filter(|&a| a != axis).map(|a| (p[a] - centre[a]).powi(2)).sum::<f32>().sqrt()
+        };
+        // The box's faces across the axis (3D: floor and ceiling) within the outer ring.
+        let (lo, hi) = (min.axis(axis.min(V::DIM - 1)), max.axis(axis.min(V::DIM - 1)));
+        walls.all.retain(|(p, _)| V::DIM == 3 && (p[axis] < lo || p[axis] > hi) && planar(p) <= reach);
+        let levels: Vec<f32> = if V::DIM == 3 {
+            let n = ((hi - lo) / spacing).round().max(1.0) as usize;
+            let s = (hi - lo) / n as f32;
+            (0..n).map(|i| lo + (i as f32 + 0.5) * s).collect()
+        } else {
+            vec![0.0]
+        };
+        let (a, b) = if V::DIM == 2 { (0, 1) } else { (2, 0) };
+        for &level in &levels {
+            for k in 0..layers {
+                let r = radius + (k as f32 + 0.5) * spacing;
+                let count = (std::f32::consts::TAU * r / spacing).round().max(3.0) as usize;
+                for i in 0..count {
+                    let phi = std::f32::consts::TAU * (i as f32 + 0.5 * (k % 2) as f32) / count as f32;
+                    let mut p = [0.0f32; 3];
+                    p[a] = centre[a] + r * phi.cos();
+                    p[b] = centre[b] + r * phi.sin();
+                    if V::DIM == 3 {
+                        p[axis] = level;
+                    }
+                    walls.all.push((p, None));
+                }
+            }
+        }
+        walls
+    }
+
     /// Wall particles in use (box and barriers in place).
     pub fn len(&self) -> usize {
         self.pressure.len()
@@ -275,6 +314,11 @@ impl<V: Vector> Wcsph<V> {
     /// Makes the box `min`..`max` periodic: pairs are taken to their nearest image.
     pub fn set_periodic(&mut self, min: V, max: V) {
         self.period = Some(std::array::from_fn(|d| if d < V::DIM { max.axis(d) - min.axis(d) } else { 1.0 }));
+    }
+
+    /// Changes fluid `f`'s viscosity μ (a timeline's `set`).
+    pub fn set_viscosity(&mut self, f: usize, viscosity: f32) {
+        self.fluids[f].viscosity = viscosity;
     }
 
     pub fn fluid(&self, f: u16) -> &WcsphFluid {

@@ -37,7 +37,7 @@ impl Checker {
 
     /// One concentration per dye from `dye` or `dyes` of table entry `table` #`index`, or
     /// `None` when it gives neither.
-    fn concentrations(
+    pub(super) fn concentrations(
         &mut self,
         (table, index): (&str, usize),
         dye: Option<&String>,

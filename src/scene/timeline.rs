@@ -290,11 +290,8 @@ impl Timeline {
     /// The value of `param` of event `e` at `t`: its track's keyframes if it has one, else
     /// `base`; plus each modulation's gain × the sound's envelope at that frame.
     pub fn value(&self, e: usize, param: Param, base: f32, t: f64) -> f32 {
-        let mut v = self
-            .tracks
-            .iter()
-            .find(|k| k.event == e && k.param == param)
-            .map_or(base, |k| keyframes(&k.keys, t));
+        let mut v =
+            self.tracks.iter().find(|k| k.event == e && k.param == param).map_or(base, |k| keyframes(&k.keys, t));
         for m in self.modulations.iter().filter(|m| m.event == e && m.param == param) {
             let frame = (t * self.fps).floor().max(0.0) as usize;
             v += m.gain * m.values.get(frame).or(m.values.last()).copied().unwrap_or(0.0);

@@ -12,10 +12,11 @@ use toml::de::DeTable;
 use super::locate::{KeyPath, Seg, entry_spans, line_col, path_at, span_of};
 use super::recover;
 use super::schema::{
-    DyeMix, EventKind, Integrator, Placement, Projection, RawOutline, RawRender, RawScene, Shading, Shape, Solver, Style, Surface, Walls,
+    DyeMix, EventKind, Integrator, Placement, Projection, RawOutline, RawRender, RawScene, Shading, Shape, Solver,
+    Style, Surface, Walls,
 };
 use super::{
-    Barrier, Block, Dish, ColourMode, Diagnostic, Fill, Fluid, MAX_PARTICLES, RenderSettings, Rgb, Scene, SceneError,
+    Barrier, Block, ColourMode, Diagnostic, Dish, Fill, Fluid, MAX_PARTICLES, RenderSettings, Rgb, Scene, SceneError,
     TimeSettings, WorldSettings,
 };
 
@@ -58,8 +59,14 @@ pub fn parse(text: &str, origin: &str) -> Result<Scene, SceneError> {
     let mut checker = Checker::default();
     let scene = recovered.value.map(|raw| checker.scene(raw, origin));
     // A placeholder standing in for a wrong value would only draw follow-on complaints.
-    let patched =
-        |path: &KeyPath| recovered.patched.iter().any(|p| path.0.starts_with(&p.0) || p.0.starts_with(&path.0));
+    // An event whose kind was patched is checked against the wrong kind's keys: drop it all.
+    let patched = |path: &KeyPath| {
+        recovered.patched.iter().any(|p| {
+            path.0.starts_with(&p.0)
+                || p.0.starts_with(&path.0)
+                || (p.0.last() == Some(&Seg::Key("kind".to_owned())) && path.0.starts_with(&p.parent().0))
+        })
+    };
     // Nor would checks that read a placeholder through another key (`duration` against `dt`).
     let names: Vec<String> = recovered
         .patched

@@ -726,10 +726,8 @@ impl<V: Vector> World<V> {
             let g = f64::from(glam::Vec3::from_array(self.gravity).length());
             let total_mass: f64 = self.mass[..n].iter().map(|&m| f64::from(m)).sum();
             self.energy_per_turn = total_mass * g * diagonal;
-            self.energy_available = self.kinetic_energy()
-                + self.energy_per_turn
-                + self.internal_energy()
-                + self.show_energy(self.capacity);
+            self.energy_available =
+                self.kinetic_energy() + self.energy_per_turn + self.internal_energy() + self.show_energy(self.capacity);
         }
         let t2 = Instant::now();
         let gravity = self.gravity_at(self.time());

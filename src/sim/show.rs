@@ -438,7 +438,10 @@ impl<V: Vector> World<V> {
     pub(super) fn show_energy(&self, capacity: usize) -> f64 {
         let Some(show) = &self.show else { return 0.0 };
         let mut speed = 0.0f64;
-        let rim = self.walls.dish.map_or_else(|| f64::from((self.walls.max - self.walls.min).length()), |d| f64::from(d.radius));
+        let rim = self
+            .walls
+            .dish
+            .map_or_else(|| f64::from((self.walls.max - self.walls.min).length()), |d| f64::from(d.radius));
         for (e, event) in show.timeline.events.iter().enumerate() {
             let t = event.at + 0.5 * event.duration;
             let s = match &event.action {
@@ -465,7 +468,15 @@ impl<V: Vector> World<V> {
 
 /// Particle `k` of a nozzle `across` particles wide at `centre` pointing along `direction`,
 /// `travelled` metres out.
-fn nozzle(centre: [f32; 3], direction: [f32; 3], spacing: f32, across: u64, k: u64, travelled: f32, dim: usize) -> [f32; 3] {
+fn nozzle(
+    centre: [f32; 3],
+    direction: [f32; 3],
+    spacing: f32,
+    across: u64,
+    k: u64,
+    travelled: f32,
+    dim: usize,
+) -> [f32; 3] {
     let dir = glam::Vec3::from_array(direction);
     let side = if dim == 2 { glam::Vec3::new(-dir.y, dir.x, 0.0) } else { dir.any_orthonormal_vector() };
     let up = dir.cross(side);

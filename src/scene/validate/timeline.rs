@@ -30,9 +30,21 @@ pub(super) struct Context<'a> {
 fn keys_of(kind: EventKind) -> &'static [&'static str] {
     match kind {
         EventKind::Drop => &["fluid", "dye", "dyes", "centre", "radius", "count", "jitter"],
-        EventKind::Pour => &["duration", "ease", "fluid", "dye", "dyes", "centre", "direction", "speed", "width", "rate"],
+        EventKind::Pour => {
+            &["duration", "ease", "fluid", "dye", "dyes", "centre", "direction", "speed", "width", "rate"]
+        }
         EventKind::Stir | EventKind::Push => &[
-            "duration", "ease", "field", "centre", "path", "radius", "strength", "falloff", "direction", "scale", "grip",
+            "duration",
+            "ease",
+            "field",
+            "centre",
+            "path",
+            "radius",
+            "strength",
+            "falloff",
+            "direction",
+            "scale",
+            "grip",
         ],
         EventKind::Rotate => &["duration", "ease", "omega"],
         EventKind::Tilt => &["duration", "ease", "angle", "towards"],
@@ -86,7 +98,19 @@ impl Checker {
         let mut added = 0u64;
         for (i, e) in raw.event.iter().enumerate() {
             if let Some((event, adds)) = self.event(i, e, cx) {
+                let before = cx.initial.saturating_add(added);
                 added = added.saturating_add(adds);
+                let after = cx.initial.saturating_add(added);
+                if after > MAX_PARTICLES && before <= MAX_PARTICLES {
+                    let key = if e.kind == Some(EventKind::Pour) { "rate" } else { "radius" };
+                    self.err(
+                        KeyPath::entry("event", i, key),
+                        format!(
+                            "with this event the scene would hold up to {after} particles (at most {MAX_PARTICLES}); \
+                             use fewer or smaller drops, or slower or shorter pours"
+                        ),
+                    );
+                }
                 timeline.events.push(event);
             } else {
                 // Keep indices aligned with the file for the tracks' names.
@@ -102,7 +126,9 @@ impl Checker {
         let named = self.event_names(raw);
         for (i, t) in raw.track.iter().enumerate() {
             let p = |key| KeyPath::entry("track", i, key);
-            let Some((event, param)) = self.target(&named, &timeline, ("track", i), &t.event, &t.param) else { continue };
+            let Some((event, param)) = self.target(&named, &timeline, ("track", i), &t.event, &t.param) else {
+                continue;
+            };
             let mut keys = Vec::new();
             for (k, pair) in t.keys.iter().enumerate() {
                 if pair.len() != 2 {
@@ -129,13 +155,10 @@ impl Checker {
             self.err(KeyPath::key("event"), format!("{} events (at most {MAX_EVENTS})", timeline.events.len()));
         }
         let capacity = cx.initial.saturating_add(added);
-        if capacity > MAX_PARTICLES && added > 0 {
+        if capacity > MAX_PARTICLES && raw.auto.is_some() {
             self.err(
-                KeyPath::key("event"),
-                format!(
-                    "the events would add up to {added} particles, {capacity} in all (at most {MAX_PARTICLES}); \
-                     use fewer or smaller drops, or slower pours"
-                ),
+                KeyPath::table("auto", "every"),
+                format!("auto mode's drops would need room for {capacity} particles (at most {MAX_PARTICLES})"),
             );
         }
         (timeline, capacity)
@@ -177,7 +200,10 @@ impl Checker {
             return None;
         };
         if !param.applies(&timeline.events[e].action) {
-            self.err(p("param"), format!("event `{name}` has no `{}`", Param::ALL.iter().find(|(_, q)| *q == param)?.0));
+            self.err(
+                p("param"),
+                format!("event `{name}` has no `{}`", Param::ALL.iter().find(|(_, q)| *q == param)?.0),
+            );
             return None;
         }
         Some((e, param))
@@ -241,14 +267,26 @@ impl Checker {
                 });
                 let jitter = e.jitter.map_or(0.0, |j| self.non_negative(p("jitter"), j));
                 let mut rng = Pcg64Mcg::seed_from_u64(event_seed(cx.seed, i));
-                let centres: Vec<[f32; 3]> = (0..count)
-                    .map(|_| {
+                // Drops of one event keep apart where they can (64 tries each), so each adds
+                // its whole disc.
+                let spacing = rest_spacing(&cx.fluids[fluid], cx.dim);
+                let mut centres: Vec<[f32; 3]> = Vec::with_capacity(count);
+                for _ in 0..count {
+                    let mut c = centre;
+                    for _ in 0..64 {
                         let offset = random_in_ball(&mut rng, cx.dim);
-                        std::array::from_fn(|d| centre[d] + jitter * offset[d])
-                    })
-                    .collect();
+                        c = std::array::from_fn(|d| centre[d] + jitter * offset[d]);
+                        let apart = |o: &[f32; 3]| {
+                            (0..3).map(|d| (o[d] - c[d]).powi(2)).sum::<f32>().sqrt() >= 2.0 * radius + spacing
+                        };
+                        if centres.iter().all(apart) {
+                            break;
+                        }
+                    }
+                    centres.push(c);
+                }
                 let reach = radius + jitter;
-                if radius.is_finite() && !self.inside(cx, centre, reach) {
+                if e.radius.is_some() && !self.inside(cx, centre, reach) {
                     self.err(
                         p("centre"),
                         format!(
@@ -259,9 +297,11 @@ impl Checker {
                         ),
                     );
                 }
-                let spacing = rest_spacing(&cx.fluids[fluid], cx.dim);
-                if radius.is_finite() && radius < spacing {
-                    self.err(p("radius"), format!("{radius} m is less than the fluid's particle spacing {spacing:.3e} m"));
+                if e.radius.is_some() && radius < spacing {
+                    self.err(
+                        p("radius"),
+                        format!("{radius} m is less than the fluid's particle spacing {spacing:.3e} m"),
+                    );
                 }
                 if radius.is_finite() && (radius / spacing) as f64 > 1e4 {
                     self.err(p("radius"), format!("{radius} m is over 10 000 particle spacings"));
@@ -274,7 +314,10 @@ impl Checker {
                 let (fluid, dyes) = self.event_fluid(i, e, cx);
                 let centre = self.point(p("centre"), e.centre.as_deref(), cx);
                 if !self.inside(cx, centre, 0.0) {
-                    self.err(p("centre"), format!("the emitter at {:?} is outside the {}", &centre[..cx.dim], container(cx)));
+                    self.err(
+                        p("centre"),
+                        format!("the emitter at {:?} is outside the {}", &centre[..cx.dim], container(cx)),
+                    );
                 }
                 let direction = self.direction(p("direction"), e.direction.as_deref(), cx.dim);
                 let speed = self.non_negative(p("speed"), need("speed", e.speed, 0.0));
@@ -345,7 +388,10 @@ impl Checker {
                 let centre = self.point(p("centre"), e.centre.as_deref(), cx);
                 let radius = self.positive(p("radius"), need("radius", e.radius, 1e-30));
                 if !self.inside(cx, centre, 0.0) {
-                    self.err(p("centre"), format!("the drain at {:?} is outside the {}", &centre[..cx.dim], container(cx)));
+                    self.err(
+                        p("centre"),
+                        format!("the drain at {:?} is outside the {}", &centre[..cx.dim], container(cx)),
+                    );
                 }
                 Action::Drain { centre, radius }
             }
@@ -355,7 +401,10 @@ impl Checker {
                 if e.fluid.is_none() {
                     self.err(p("fluid"), "a set event needs the fluid it changes");
                 }
-                Action::Set { fluid, viscosity: self.in_range(p("viscosity"), need("viscosity", e.viscosity, 1.0), 0.0, 1e3) }
+                Action::Set {
+                    fluid,
+                    viscosity: self.in_range(p("viscosity"), need("viscosity", e.viscosity, 1.0), 0.0, 1e3),
+                }
             }
             EventKind::Lamp => {
                 let colours: Vec<Rgb> = match (&e.colour, &e.colours) {
@@ -440,7 +489,10 @@ impl Checker {
         let mut out: Vec<(f64, [f32; 3])> = Vec::new();
         for (k, key) in path.iter().enumerate() {
             if key.len() != 1 + cx.dim {
-                self.err(p.clone(), format!("key {k} needs [t, {}], got {} numbers", ["x, y", "x, y, z"][cx.dim - 2], key.len()));
+                self.err(
+                    p.clone(),
+                    format!("key {k} needs [t, {}], got {} numbers", ["x, y", "x, y, z"][cx.dim - 2], key.len()),
+                );
                 continue;
             }
             let t = f64::from(self.finite(&p, key[0]).unwrap_or(0.0));
@@ -513,8 +565,7 @@ impl Checker {
                     let spacing = rest_spacing(&cx.fluids[fluid], cx.dim);
                     let radius = (reach * rng.random_range(0.06..0.12)).max(2.0 * spacing);
                     let at = somewhere(&mut rng, (reach - radius) * 0.8);
-                    added =
-                        added.saturating_add(drop_lattice([0.0; 3], radius, spacing, cx.dim).len() as u64);
+                    added = added.saturating_add(drop_lattice([0.0; 3], radius, spacing, cx.dim).len() as u64);
                     (0.0, Action::Drop { fluid, dyes, centres: vec![at], radius })
                 }
                 EventKind::Stir | EventKind::Push => {

@@ -513,6 +513,12 @@ fn check(arg: &str) -> Result<()> {
             scene.capacity(),
             scene.capacity() - n
         );
+        for e in t.events.iter().take(60) {
+            println!("    {}", crate::scene::timeline::describe(e));
+        }
+        if t.events.len() > 60 {
+            println!("    … and {} more", t.events.len() - 60);
+        }
     }
     let steps = scene.steps();
     let at_least = if scene.time.adaptive.is_some() { "at least " } else { "" };
@@ -533,7 +539,7 @@ fn check(arg: &str) -> Result<()> {
     );
     let mut warnings = Vec::new();
     // Work: particle-steps at the rates `bench` fits to its runs on a 2-core machine.
-    let work = n as f64 * steps as f64;
+    let work = scene.capacity() as f64 * steps as f64;
     let seconds = crate::bench::run_seconds(&scene, 2);
     println!(
         "  work ≈ {} particle-steps, about {} of simulation on two cores (a rough estimate)",

@@ -180,7 +180,7 @@ fn a_hand_stirs_the_liquid_round_its_centre() {
     let s = scene(
         "shape = \"dish\"",
         "[[event]]\nkind = \"drop\"\nfluid = \"water\"\nradius = 0.48\n\
-         [[event]]\nkind = \"stir\"\nduration = 1.0\nease = \"step\"\ncentre = [0.1, 0.0]\nradius = 0.2\nstrength = 0.2\n",
+         [[event]]\nkind = \"stir\"\nduration = 1.0\nease = \"step\"\ncentre = [0.1, 0.0]\nradius = 0.2\nstrength = 0.2\ngrip = 4\n",
     );
     let mut w = World::<Vec2>::new(&s);
     run_to(&mut w, 0.3);

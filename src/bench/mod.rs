@@ -38,7 +38,7 @@ pub fn run_seconds(scene: &Scene, threads: u16) -> f64 {
     let rate = if threads == 1 { rate / 1.8 } else { rate };
     // The wall particles of `wcsph` and `isph` (layers around the box) and the flow's own speed
     // (shorter adaptive steps than at rest) roughly treble a small validation run.
-    let n = scene.particle_count() as f64;
+    let n = scene.capacity() as f64;
     let steps = if scene.solver == Solver::Muller2003 { steps } else { 3.0 * steps };
     // Setting up the particles and the process costs about a microsecond a particle.
     steps * (n / rate + per_step) + 1e-3 * scene.frame_count() as f64 + 1e-6 * n + 0.05

@@ -2,6 +2,7 @@
 //! with every error located in the file (line, column, key). The rest of the crate only sees a
 //! valid [`Scene`].
 
+pub mod audio;
 mod builtin;
 mod locate;
 mod recover;

@@ -180,6 +180,52 @@ impl Event {
     }
 }
 
+/// One line about `event` for `check`: when, what, where.
+pub fn describe(event: &Event) -> String {
+    use crate::human::num;
+    let v = |p: &[f32; 3]| format!("({}, {})", num(p[0].into()), num(p[1].into()));
+    let what = match &event.action {
+        Action::Drop { fluid, centres, radius, .. } => {
+            format!(
+                "drop of fluid {fluid}, radius {} m, at {}",
+                num((*radius).into()),
+                centres.iter().map(v).collect::<Vec<_>>().join(" ")
+            )
+        }
+        Action::Pour { rate, speed, centre, .. } => {
+            format!("pour of {} particles/s at {} m/s from {}", num(*rate), num((*speed).into()), v(centre))
+        }
+        Action::Hand(h) => format!(
+            "{:?} hand of {} m/s over {} m at {}",
+            h.shape,
+            num(h.strength.into()),
+            num(h.radius.into()),
+            v(&h.centre)
+        )
+        .to_lowercase(),
+        Action::Rotate { omega } => format!("dish turns at {} rad/s", num((*omega).into())),
+        Action::Tilt { angle, towards } => {
+            format!("tilt {}° towards {}°", num((*angle).into()), num((*towards).into()))
+        }
+        Action::Press { gap } => format!("press to a {} m gap", num((*gap).into())),
+        Action::Drain { centre, radius } => format!("drain of {} m at {}", num((*radius).into()), v(centre)),
+        Action::Clear { fluid: None } => "clear".to_owned(),
+        Action::Clear { fluid: Some(f) } => format!("clear fluid {f}"),
+        Action::Set { fluid, viscosity } => format!("fluid {fluid}'s viscosity × {}", num((*viscosity).into())),
+        Action::Lamp { colours, brightness, .. } => format!(
+            "lamp {} at {}",
+            colours.iter().map(|c| format!("#{:02x}{:02x}{:02x}", c[0], c[1], c[2])).collect::<Vec<_>>().join(" → "),
+            num((*brightness).into())
+        ),
+    };
+    let name = event.name.as_ref().map_or(String::new(), |n| format!(" [{n}]"));
+    if event.duration > 0.0 {
+        format!("{} s for {} s: {what}{name}", num(event.at), num(event.duration))
+    } else {
+        format!("{} s: {what}{name}", num(event.at))
+    }
+}
+
 /// A `[[track]]`: keyframes of one event's number.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Track {

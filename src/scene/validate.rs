@@ -367,6 +367,7 @@ impl Checker {
             seed: raw.seed.unwrap_or(1),
             fps: render.fps,
             initial,
+            origin,
         };
         let (timeline, capacity) = self.timeline(&raw, &cx);
         world.capacity = capacity;
@@ -413,14 +414,6 @@ impl Checker {
             }
             if !raw.barrier.is_empty() {
                 self.err(KeyPath::entry("barrier", 0, "x"), "a round dish has no barriers");
-            }
-            let turns = raw.event.iter().any(|e| e.kind == Some(EventKind::Rotate))
-                || raw.auto.as_ref().is_some_and(|a| a.kinds.as_ref().is_some_and(|k| k.contains(&EventKind::Rotate)));
-            if turns && world.walls == Walls::Particles {
-                self.err(
-                    p("walls"),
-                    "a turning dish needs walls = \"reflect\" (wall particles stand still, so they would brake the rim)",
-                );
             }
         }
         if world.walls == Walls::Periodic {

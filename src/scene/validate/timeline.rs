@@ -24,6 +24,8 @@ pub(super) struct Context<'a> {
     pub fps: f64,
     /// Particles the blocks place.
     pub initial: u64,
+    /// Where the scene came from: sound files are read beside it.
+    pub origin: &'a str,
 }
 
 /// The keys each kind reads, besides `kind`, `name` and `at`.
@@ -147,6 +149,36 @@ impl Checker {
                 self.err(p("keys"), "needs at least one [t, value] key");
             }
             timeline.tracks.push(Track { event, param, keys });
+        }
+        let frames = (cx.duration * cx.fps + 1e-6).floor() as usize + 1;
+        for (i, m) in raw.modulate.iter().enumerate() {
+            let p = |key| KeyPath::entry("modulate", i, key);
+            let target = self.target(&named, &timeline, ("modulate", i), &m.event, &m.param);
+            let (low, high) = match m.band.as_deref() {
+                None => (20.0, 150.0),
+                Some([lo, hi]) if lo.is_finite() && hi.is_finite() && 0.0 <= *lo && lo < hi => (*lo, *hi),
+                Some(_) => {
+                    self.err(p("band"), "needs [low, high] in Hz with 0 ≤ low < high");
+                    (20.0, 150.0)
+                }
+            };
+            let gain = m.gain.map_or(1.0, |g| self.finite(&p("gain"), g).unwrap_or(0.0));
+            let attack = m.attack.map_or(0.01, |a| f64::from(self.in_range(p("attack"), a, 0.0, 60.0)));
+            let release = m.release.map_or(0.25, |r| f64::from(self.in_range(p("release"), r, 0.0, 60.0)));
+            let sound = match crate::scene::audio::load(&m.wav, cx.origin) {
+                Ok(s) => s,
+                Err(e) => {
+                    self.err(p("wav"), e);
+                    continue;
+                }
+            };
+            if high > f64::from(sound.rate) / 2.0 {
+                self.err(p("band"), format!("{high} Hz is above the sound's Nyquist frequency {} Hz", sound.rate / 2));
+            }
+            let Some((event, param)) = target else { continue };
+            let band = crate::scene::audio::Band { low, high, attack, release };
+            let values = crate::scene::audio::envelope(&sound, band, cx.fps, frames.min(100_000_000));
+            timeline.modulations.push(crate::scene::timeline::Modulation { event, param, gain, values });
         }
         if let Some(auto) = &raw.auto {
             added = added.saturating_add(self.auto(auto, cx, &mut timeline));
@@ -367,7 +399,7 @@ impl Checker {
                     self.err(p("scale"), "only applies with field = \"noise\"");
                 }
                 let scale = e.scale.map_or(0.5 * radius, |s| self.positive(p("scale"), s));
-                let grip = e.grip.map_or(4.0, |g| self.in_range(p("grip"), g, 1e-3, 1e3));
+                let grip = e.grip.map_or(1.5, |g| self.in_range(p("grip"), g, 1e-3, 1e3));
                 let falloff = e.falloff.unwrap_or(Falloff::Smooth);
                 Action::Hand(Hand { shape, centre, path, radius, strength, falloff, direction, scale, grip })
             }
@@ -583,11 +615,16 @@ impl Checker {
                         centre: somewhere(&mut rng, reach * 0.5),
                         path: Vec::new(),
                         radius,
-                        strength: sign * reach * rng.random_range(0.3..0.8),
+                        // Gentle: 0.1 to 0.3 of the reach a second, a third of that for a
+                        // radial push (it squeezes the liquid rather than moving it round).
+                        strength: sign
+                            * reach
+                            * rng.random_range(0.1..0.3)
+                            * if shape == FieldShape::Radial { 0.33 } else { 1.0 },
                         falloff: Falloff::Smooth,
                         direction: [angle.cos(), angle.sin(), 0.0],
                         scale: 0.5 * radius,
-                        grip: 4.0,
+                        grip: 1.5,
                     };
                     (1.5 * f64::from(every), Action::Hand(hand))
                 }

@@ -129,3 +129,53 @@ fn every_golden_scene_has_a_test() {
         assert!(source.contains(&format!("golden(\"{name}\")")), "golden/{name}.toml has no test");
     }
 }
+
+#[test]
+fn golden_event_drop_2d() {
+    golden("event_drop_2d");
+}
+
+#[test]
+fn golden_event_pour_2d() {
+    golden("event_pour_2d");
+}
+
+#[test]
+fn golden_event_stir_2d() {
+    golden("event_stir_2d");
+}
+
+#[test]
+fn golden_event_noise_2d() {
+    golden("event_noise_2d");
+}
+
+#[test]
+fn golden_event_push_2d() {
+    golden("event_push_2d");
+}
+
+#[test]
+fn golden_event_rotate_2d() {
+    golden("event_rotate_2d");
+}
+
+#[test]
+fn golden_event_tilt_2d() {
+    golden("event_tilt_2d");
+}
+
+#[test]
+fn golden_event_press_2d() {
+    golden("event_press_2d");
+}
+
+#[test]
+fn golden_event_set_2d() {
+    golden("event_set_2d");
+}
+
+#[test]
+fn golden_event_clear_2d() {
+    golden("event_clear_2d");
+}

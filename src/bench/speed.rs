@@ -20,6 +20,9 @@ struct Case {
     per_round: usize,
 }
 
+/// Shows that must render faster than they play: their wall time against their duration.
+const REAL_TIME: &[&str] = &["light_show_2d"];
+
 const CASES: &[Case] = &[
     Case { scene: "bench/block_2d_100k", extra: &[], threads: &[1, 2], quick_duration: "0.0025", per_round: 1 },
     Case { scene: "bench/block_3d_100k", extra: &[], threads: &[1, 2], quick_duration: "0.007", per_round: 1 },
@@ -41,6 +44,7 @@ const CASES: &[Case] = &[
     },
     Case { scene: "falling_block_3d", extra: WITH_FRAMES, threads: &[2], quick_duration: "0.3", per_round: 1 },
     Case { scene: "falling_block_3d", extra: &["--no-frames"], threads: &[2], quick_duration: "0.3", per_round: 1 },
+    Case { scene: "light_show_2d", extra: WITH_FRAMES, threads: &[2], quick_duration: "0.5", per_round: 1 },
 ];
 
 /// Runs per round of the dam break's rows.
@@ -163,6 +167,14 @@ pub fn speed(opts: &SpeedOptions) -> Result<String> {
             }
         }
     }
+    // Each configuration's median wall time and every run's, for the real-time table.
+    let medians: Vec<(f64, Vec<f64>)> = all
+        .iter()
+        .map(|runs| {
+            let walls: Vec<f64> = runs.iter().map(|r| r.wall_s).collect();
+            (median_of(walls.clone()), walls)
+        })
+        .collect();
     let mut all = all.into_iter();
     for case in CASES {
         let mut per_thread: Vec<(u16, Vec<f64>)> = Vec::new();
@@ -248,6 +260,29 @@ pub fn speed(opts: &SpeedOptions) -> Result<String> {
                 ));
             }
         }
+    }
+    let mut shows = String::new();
+    for (&(c, threads), runs) in configs.iter().zip(&medians) {
+        let case = &CASES[c];
+        if !REAL_TIME.contains(&case.scene) || case.extra != WITH_FRAMES {
+            continue;
+        }
+        let played = if opts.quick {
+            case.quick_duration.parse::<f64>().unwrap_or(f64::NAN)
+        } else {
+            crate::scene::Scene::load_path_or_builtin(case.scene).map_or(f64::NAN, |s| s.time.duration)
+        };
+        let (lo, hi) = range_of(&runs.1);
+        shows.push_str(&format!(
+            "| {} (PNG + GIF) | {threads} | {played:.1} s | {:.2} s ({lo:.2}–{hi:.2} s) | {:.2}× |\n",
+            case.scene,
+            runs.0,
+            runs.0 / played
+        ));
+    }
+    if !shows.is_empty() {
+        out.push_str("\n| show | threads | plays for | wall time, median (lowest–highest) | wall / playing time (≤ 1: faster than it plays) |\n|---|---|---|---|---|\n");
+        out.push_str(&shows);
     }
     if !speedups.is_empty() {
         out.push_str("\n| scene | speed-up, 1 → 2 threads (wall) | lowest and highest round |\n|---|---|---|\n");

@@ -461,6 +461,9 @@ impl<V: Vector> World<V> {
         for m in &show.timeline.modulations {
             speed = speed.max(f64::from(m.gain.abs()) * rim.max(1.0) * 2.0);
         }
+        // Particles that appear among others settle with the pressure's waves: a tenth of the
+        // sound speed is far more than they start.
+        speed = speed.max(0.1 * f64::from(self.sound_speed));
         let heaviest = show.fluids.iter().map(|f| f64::from(f.mass)).fold(0.0, f64::max);
         4.0 * 0.5 * heaviest * capacity as f64 * speed * speed
     }

@@ -8,7 +8,9 @@ use liquidlight::scene::{Scene, reference};
 
 const MINIMAL: &str = "dimensions = 2\n[time]\ndt = 0.01\nduration = 1\n[world]\nbox_min = [0, 0]\nbox_max = [1, 1]\n\
 [[fluid]]\nh = 0.1\nrest_density = 1\nstiffness = 1\nparticle_mass = 1\n[[block]]\nmin = [0, 0]\nmax = [1, 1]\ncount = 4\n\
-[[barrier]]\nx = 0.5\n[[dye]]\nname = \"ink\"\ncolour = \"red\"\n[render]\nwidth = 64\n";
+[[barrier]]\nx = 0.5\n[[dye]]\nname = \"ink\"\ncolour = \"red\"\n[render]\nwidth = 64\n\
+[[event]]\nname = \"e\"\nkind = \"tilt\"\nangle = 0\n[[track]]\nevent = \"e\"\nparam = \"angle\"\nkeys = [[0.0, 0.0]]\n\
+[[modulate]]\nwav = \"scenes/beat.wav\"\nevent = \"e\"\nparam = \"angle\"\n";
 
 #[test]
 fn docs_carry_the_generated_scene_reference() {
@@ -29,7 +31,7 @@ fn accepted_keys(table: &str) -> BTreeSet<String> {
     let text = if table.is_empty() {
         format!("zzz_unknown = 1\n{MINIMAL}")
     } else {
-        let header = if ["fluid", "block", "barrier", "dye"].contains(&table) {
+        let header = if ["fluid", "block", "barrier", "dye", "event", "track", "modulate"].contains(&table) {
             format!("[[{table}]]")
         } else {
             format!("[{table}]")
@@ -48,12 +50,12 @@ fn accepted_keys(table: &str) -> BTreeSet<String> {
 #[test]
 fn parser_accepts_exactly_the_documented_keys() {
     Scene::parse(MINIMAL, "minimal").expect("the minimal scene is valid");
-    for table in ["", "time", "world", "fluid", "block", "barrier", "dye", "render"] {
+    for table in ["", "time", "world", "fluid", "block", "barrier", "dye", "render", "event", "track", "modulate"] {
         let documented: BTreeSet<String> =
             reference::KEYS.iter().filter(|k| k.table == table).map(|k| k.key.to_owned()).collect();
         let mut accepted = accepted_keys(table);
         if table.is_empty() {
-            for t in ["time", "world", "fluid", "block", "barrier", "dye", "render"] {
+            for t in ["time", "world", "fluid", "block", "barrier", "dye", "render", "event", "track", "modulate"] {
                 assert!(accepted.remove(t), "top level accepts table {t}");
             }
         }
@@ -75,6 +77,25 @@ fn documented_numeric_defaults_are_applied() {
     let three = Scene::parse(&three_text, "minimal 3D").expect("valid");
     let dyed_text = base.replace("[[block]]", "[[dye]]\nname = \"cyan\"\ncolour = \"cyan\"\n[[block]]");
     let dyed = Scene::parse(&dyed_text, "minimal with a dye").expect("valid");
+    // A show with one event of each kind whose numbers have plain defaults.
+    let show_text = base.replace("[[event]]\nname = \"e\"", "[[event]]\nkind = \"drop\"\nradius = 0.2\n[[event]]\nkind = \"stir\"\nduration = 1\nradius = 0.2\nstrength = 1\n[[event]]\nkind = \"lamp\"\n[[event]]\nname = \"e\"").replace("particle_mass = 1\n", "particle_mass = 0.01\n");
+    let show = Scene::parse(&show_text, "minimal show").expect("valid");
+    use liquidlight::scene::timeline::Action;
+    let events = &show.timeline.events;
+    let hand = events.iter().find_map(|e| if let Action::Hand(h) = &e.action { Some(h) } else { None }).unwrap();
+    let lamp = events
+        .iter()
+        .find_map(|e| if let Action::Lamp { brightness, .. } = &e.action { Some(*brightness) } else { None })
+        .unwrap();
+    let drops = events
+        .iter()
+        .find_map(|e| if let Action::Drop { centres, .. } = &e.action { Some(centres.clone()) } else { None })
+        .unwrap();
+    let modulation = &two.timeline.modulations[0];
+    let explicit =
+        base.replace("wav = \"scenes/beat.wav\"\n", "wav = \"scenes/beat.wav\"\nattack = 0.01\nrelease = 0.25\n");
+    let explicit = Scene::parse(&explicit, "minimal, follower written out").expect("valid");
+    let same_follower = explicit.timeline.modulations[0].values == modulation.values && !modulation.values.is_empty();
     let value = |table: &str, key: &str| -> Option<f64> {
         let (s, f, r) = (&two, &two.fluids[0], &two.render);
         Some(match (table, key) {
@@ -96,6 +117,29 @@ fn documented_numeric_defaults_are_applied() {
             ("render", "fov") => three.render.fov.into(),
             ("render", "depth_shading") => three.render.depth_shading.into(),
             ("render", "surface_level") => r.surface_level.into(),
+            ("event", "at") => events[0].at,
+            ("event", "count") => drops.len() as f64,
+            // Without jitter every drop is at its centre.
+            ("event", "jitter") => f64::from((drops[0][0] - 0.5).abs() + (drops[0][1] - 0.5).abs()),
+            ("event", "grip") => hand.grip.into(),
+            ("event", "brightness") => lamp.into(),
+            ("modulate", "gain") => modulation.gain.into(),
+            // The follower's times act only through the envelope: the defaults give the
+            // envelope that 0.01 s and 0.25 s written out give.
+            ("modulate", "attack") => {
+                if same_follower {
+                    0.01
+                } else {
+                    f64::NAN
+                }
+            }
+            ("modulate", "release") => {
+                if same_follower {
+                    0.25
+                } else {
+                    f64::NAN
+                }
+            }
             _ => return None,
         })
     };

@@ -29,6 +29,7 @@ pub const BUILTIN: &[Builtin] = builtin_scenes![
     "light_show_2d",
     "light_show_auto_2d",
     "light_show_beat_2d",
+    "light_show_3d",
     "bench/block_2d_100k",
     "bench/block_3d_100k",
     "bench/block_2d_1m",

@@ -404,6 +404,9 @@ impl Checker {
                 Action::Hand(Hand { shape, centre, path, radius, strength, falloff, direction, scale, grip })
             }
             EventKind::Rotate => {
+                if cx.world.dish.is_none() {
+                    self.err(p("kind"), "rotate turns a round dish: set [world] shape = \"dish\"");
+                }
                 Action::Rotate { omega: self.in_range(p("omega"), need("omega", e.omega, 0.0), -100.0, 100.0) }
             }
             EventKind::Tilt => Action::Tilt {

@@ -16,6 +16,10 @@ fn every_bad_scene_is_refused_with_its_key_named() {
     let mut cases = 0;
     for entry in std::fs::read_dir(&dir).unwrap() {
         let path = entry.unwrap().path();
+        // Beside the scenes: files they read (a damaged WAV).
+        if path.extension().is_none_or(|e| e != "toml") {
+            continue;
+        }
         let text = std::fs::read_to_string(&path).unwrap();
         let expect = text.lines().next().and_then(|l| l.strip_prefix("# expect: ")).expect("first line `# expect: …`");
         let (code, stderr) = check(&path);

@@ -198,12 +198,13 @@ fn a_hand_stirs_the_liquid_round_its_centre() {
 }
 
 /// A show with every particle-changing event, hands on a path, a tilt, a turning dish, a
-/// press and auto mode, run on 1, 2 and 3 threads: the same frames and dumps, byte for byte.
+/// press, a track, a WAV modulation and auto mode, run on 1, 2 and 3 threads: the same frames and dumps, byte for byte.
 #[test]
 fn shows_are_bit_identical_for_any_thread_count() {
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("timeline-determinism");
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("show.toml");
+    std::fs::copy(Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/beat.wav"), dir.join("beat.wav")).unwrap();
     std::fs::write(
         &path,
         "dimensions = 2\nseed = 11\nauto = { every = 0.15, kinds = [\"drop\", \"stir\", \"push\"], seed = 3 }\n[time]\ndt = 0.001\nduration = 0.6\n\
@@ -219,6 +220,7 @@ fn shows_are_bit_identical_for_any_thread_count() {
          [[event]]\nkind = \"tilt\"\nat = 0.3\nduration = 0.2\nangle = 5\ntowards = 45\n\
          [[event]]\nkind = \"press\"\nat = 0.4\nduration = 0.2\ngap = 0.01\n\
          [[track]]\nevent = \"hand\"\nparam = \"strength\"\nkeys = [[0.0, 0.1], [0.6, 0.3]]\n\
+         [[modulate]]\nwav = \"beat.wav\"\nevent = \"hand\"\nparam = \"radius\"\ngain = 0.1\n\
          [render]\nwidth = 96\nheight = 96\nfps = 10\ncolour = \"dye\"\n",
     )
     .unwrap();

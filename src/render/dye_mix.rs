@@ -32,14 +32,15 @@ pub struct DyeColours {
 }
 
 /// sRGB 0..255 to linear 0..1.
-fn linear(c: Rgb) -> [f32; 3] {
+pub(crate) fn linear(c: Rgb) -> [f32; 3] {
     c.map(|v| {
         let s = f32::from(v) / 255.0;
         if s <= 0.04045 { s / 12.92 } else { ((s + 0.055) / 1.055).powf(2.4) }
     })
 }
 
-fn srgb_of_linear(l: f32) -> u8 {
+/// Linear 0..1 (clamped) to sRGB 0..255.
+pub(crate) fn srgb_of_linear(l: f32) -> u8 {
     let s = if l <= 0.003_130_8 { 12.92 * l } else { 1.055 * l.powf(1.0 / 2.4) - 0.055 };
     (s.clamp(0.0, 1.0) * 255.0).round() as u8
 }
@@ -80,6 +81,11 @@ impl DyeColours {
             }
         }
         a
+    }
+
+    /// Changes the light `absorb` filters.
+    pub fn set_lamp(&mut self, rgb: Rgb) {
+        self.lamp = linear(rgb);
     }
 
     /// What a surface interpolates for the particle in slot `i`.

@@ -5,6 +5,7 @@
 pub mod camera;
 pub mod colour;
 pub mod dye_mix;
+pub mod projector;
 mod sphere;
 pub mod splat;
 mod stamp;
@@ -19,9 +20,11 @@ use camera::{Camera, Projected};
 use colour::ColourMap;
 use splat::{Disc, Style};
 pub use splat::{Splatter, Threads};
+use projector::Projector;
 use surface::SurfaceDrawer;
 
 use crate::scene::{Rgb, Scene, Shading, Surface};
+use crate::scene::Style as Look;
 use crate::shared::lock;
 use crate::sim::{ParticleView, Vector};
 use colour::FrameColours;
@@ -225,6 +228,8 @@ pub struct Renderer {
     splatter: Splatter,
     style: Style,
     surface: Option<SurfaceDrawer>,
+    /// The overhead-projector look (2D), which draws the whole frame.
+    projector: Option<Projector>,
     draw_particles: bool,
     overlay: Overlay,
     discs: Vec<Disc>,
@@ -263,6 +268,7 @@ impl Renderer {
                 let cell = r.surface_cell.unwrap_or((0.25 * scene.fluids[0].h).max(2.0 * pixel));
                 SurfaceDrawer::new(r.surface_level, cell, r.surface_outline)
             }),
+            projector: (r.style == Look::Projector && scene.dimensions == 2).then(|| Projector::new(scene, &camera)),
             draw_particles: r.particles,
             overlay: Overlay::default(),
             discs: Vec::new(),
@@ -272,8 +278,12 @@ impl Renderer {
     }
 
     /// The colours frames are drawn in, for the GIF palette: the colour map's (sampled), their
-    /// depth shades in 3D, and the outline.
+    /// depth shades in 3D, and the outline; none listed for the projector, whose glow and
+    /// gradients take the first frame's own palette.
     pub fn frame_colours(&self) -> FrameColours {
+        if self.projector.is_some() {
+            return FrameColours { background: self.background, drawn: None };
+        }
         let shades: Vec<f32> = if self.three_d && self.depth_shading > 0.0 {
             (0..4).map(|k| 1.0 - self.depth_shading * k as f32 / 3.0).collect()
         } else {
@@ -291,6 +301,17 @@ impl Renderer {
             drawn
         });
         FrameColours { background: self.background, drawn }
+    }
+
+    /// Changes the lamp's colour from the next frame on: the light the projector shines through
+    /// the dish, and the one `dye_mix = "absorb"` filters.
+    pub fn set_lamp(&mut self, rgb: Rgb) {
+        if let Some(projector) = self.projector.as_mut() {
+            projector.set_lamp(rgb);
+        }
+        if let ColourMap::Dye(dyes) = Arc::make_mut(&mut self.colours) {
+            dyes.set_lamp(rgb);
+        }
     }
 
     /// Whether rendering reads particle velocities.
@@ -311,6 +332,10 @@ impl Renderer {
         let camera = self.camera.rolled(angle);
         let (w, h) = (self.width as usize, self.height as usize);
         let mut rgb = buffer.filter(|b| b.len() == w * h * 3).unwrap_or_else(|| vec![0; w * h * 3]);
+        if let Some(projector) = self.projector.as_mut() {
+            projector.draw(view, &camera, &mut rgb, w, h);
+            return Image { width: self.width, height: self.height, rgb };
+        }
         fill(&mut rgb, w, self.background);
         if let Some(colour) = self.outline {
             self.update_overlay(&camera, angle, colour, t);
@@ -327,9 +352,9 @@ impl Renderer {
     }
 
     /// The frame at time `t` as discs to draw later, when it needs nothing more of the
-    /// simulation (no surface: the surface samples the particles' field as it draws).
+    /// simulation (no surface or projector: they sample the particles' field as they draw).
     pub fn prepare<V: Vector>(&mut self, view: &ParticleView<'_, V>, t: f64) -> Option<Draft> {
-        if self.surface.is_some() || !self.draw_particles {
+        if self.surface.is_some() || self.projector.is_some() || !self.draw_particles {
             return None;
         }
         let angle = (f64::from(self.gravity_rotation) * t) as f32;

@@ -2,6 +2,7 @@
 //! and consistency check, all collected (not just the first) and located in the text.
 
 mod dyes;
+mod style;
 
 use std::ops::Range;
 
@@ -345,6 +346,7 @@ impl Checker {
         };
         self.diffusion_limit(&fluids, &time);
         let mut render = self.render(&raw.render, dim, &fluids, &blocks, &world, &time);
+        self.style(&raw.render, dim, &dyes, &mut render);
         self.dye_render(&raw.render, &dyes, &mut render);
 
         let name = raw.name.unwrap_or_else(|| {
@@ -710,8 +712,8 @@ impl Checker {
         }
         if surface == Surface::None {
             for (key, given) in [
-                ("surface_level", r.surface_level.is_some()),
-                ("surface_cell", r.surface_cell.is_some()),
+                ("surface_level", r.surface_level.is_some() && r.style != Some(Style::Projector)),
+                ("surface_cell", r.surface_cell.is_some() && r.style != Some(Style::Projector)),
                 ("surface_outline", r.surface_outline.is_some()),
             ] {
                 if given {

@@ -1,12 +1,12 @@
 //! Validation of the dye keys: the `[[dye]]` tables, the concentrations of fluids and blocks
 //! (`dye = "name"` or `dyes = { name = c, … }`), `dye_diffusion`, and the render keys of
-//! `colour = "dye"`.
+//! `colour = "dye"` (and `lamp`, which the projector style also uses).
 
 use std::collections::BTreeMap;
 
 use super::super::locate::{KeyPath, Seg};
 use super::super::schema::{DyeMix, RawRender, RawScene};
-use super::super::{Block, ColourMode, DIFFUSION_LIMIT, Dye, Fluid, MAX_DYES, RenderSettings, TimeSettings};
+use super::super::{Block, ColourMode, DIFFUSION_LIMIT, Dye, Fluid, MAX_DYES, RenderSettings, Style, TimeSettings};
 use super::Checker;
 
 /// a_k when a dye names none: a dye at concentration 1 passes e^−3 ≈ 5 % of the light it
@@ -125,17 +125,19 @@ impl Checker {
         }
     }
 
-    /// `colour = "dye"` needs dyes; `dye_mix` and `lamp` only apply with it.
+    /// `colour = "dye"` needs dyes; `dye_mix` only applies with it, `lamp` with it or the projector.
     pub(super) fn dye_render(&mut self, r: &RawRender, dyes: &[Dye], render: &mut RenderSettings) {
         let p = |key| KeyPath::table("render", key);
         let dye_colours = render.colour == ColourMode::Dye;
         if dye_colours && dyes.is_empty() {
             self.err(p("colour"), "`dye` colours need at least one [[dye]] table");
         }
-        for (key, given) in [("dye_mix", r.dye_mix.is_some()), ("lamp", r.lamp.is_some())] {
-            if given && !dye_colours {
-                self.err(p(key), "only applies with colour = \"dye\"");
-            }
+        if r.dye_mix.is_some() && !dye_colours {
+            self.err(p("dye_mix"), "only applies with colour = \"dye\"");
+        }
+        // The projector shines the lamp through the fluids' colours too.
+        if r.lamp.is_some() && !dye_colours && render.style != Style::Projector {
+            self.err(p("lamp"), "only applies with colour = \"dye\" or style = \"projector\"");
         }
         render.dye_mix = r.dye_mix.unwrap_or(DyeMix::Absorb);
         if let Some(lamp) = &r.lamp {

@@ -1,0 +1,560 @@
+//! The overhead-projector look (`[render] style = "projector"`, 2D): a lamp shines up through a
+//! glass dish of dyed water and coloured oil, and the screen shows the light that gets through.
+//!
+//! The colour field c = Σ V W, the liquid's optical depth d and the fraction s of fluid that
+//! does not mix with the dish's main fluid (fluid 0) are sampled on a coarse node grid (h/3, no
+//! finer than [`MIN_CELL_PIXELS`]; Shepard averages, `sim/field.rs`) and upsampled bilinearly.
+//! Per pixel, in linear RGB:
+//! - coverage: a smoothstep of c around `surface_level`, the liquid's soft edge;
+//! - colour: lamp · exp(−d) (Beer–Lambert). d is the dyes' Σ a_k c_k (1 − colour_k) (the
+//!   `absorb` mix of `dye_mix.rs`) plus −ln(colour) of the fluids that filter with their own
+//!   colour (the immiscible ones with dyes, every fluid without). Clear water and the empty dish
+//!   pass the lamp, dimmed a little ([`LIQUID`], [`EMPTY`]);
+//! - rims: bright where |∇s| is large (oil meets water: refraction gathers the light into a
+//!   line) and, thinner, where c crosses the level (the free surface);
+//! - vignette: the dish's edge (or the circle inscribed in the view) fades into the background
+//!   over its outer [`EDGE`] of the radius; the lamp's hot spot falls off toward it;
+//! - glow: what exceeds [`GLOW_THRESHOLD`], on a quarter-resolution buffer, blurred by a
+//!   separable Gaussian and added back (bloom).
+//!
+//! Every loop is a gather over rows (each output value computed by one task, in a fixed order),
+//! so frames are bit-identical for any thread count.
+
+use rayon::prelude::*;
+
+use super::camera::Camera;
+use super::dye_mix::{DyeColours, linear, srgb_of_linear};
+use crate::scene::{ColourMode, Rgb, Scene};
+use crate::sim::field::{NodeGrid, SampledField};
+use crate::sim::{ParticleView, Vector};
+
+/// Share of the lamp clear water passes (glass and water reflect and scatter a little).
+const LIQUID: f32 = 0.92;
+/// Share of the lamp the dish passes where there is no liquid.
+const EMPTY: f32 = 0.70;
+/// Brightness of the rim where immiscible fluids meet, in lamps, at the steepest |∇s|; its
+/// half-width in s about ½.
+const OIL_RIM: f32 = 1.2;
+const OIL_RIM_WIDTH: f32 = 0.18;
+/// Steepest |∇s| h of a straight interface smoothed by the 2D poly6 kernel: its marginal at
+/// the interface, 128 / (35 π).
+const STEEPEST: f32 = 1.164_21;
+/// Brightness of the free surface's rim, in lamps, and its half-width in c, as a share of the level.
+const SURFACE_RIM: f32 = 0.3;
+const SURFACE_RIM_WIDTH: f32 = 0.25;
+/// The coverage rises from c = level · (1 − this) to level · (1 + this).
+const COVERAGE_BAND: f32 = 0.5;
+/// The vignetted share of the dish's radius.
+const EDGE: f32 = 0.05;
+/// The lamp's hot spot: brightness 1 − this · (r/R)².
+const HOT_SPOT: f32 = 0.3;
+/// Linear brightness above which a channel glows, the glow's gain, and its Gaussian σ as a share
+/// of the dish's diameter.
+const GLOW_THRESHOLD: f32 = 0.4;
+const GLOW: f32 = 1.0;
+const GLOW_SIGMA: f32 = 0.02;
+/// The glow buffer's pixels per side of a frame pixel.
+const GLOW_SCALE: usize = 4;
+/// The node grid is no finer than this many pixels, and has at most `MAX_NODES` nodes.
+const MIN_CELL_PIXELS: f32 = 3.0;
+const MAX_NODES: usize = 1 << 20;
+/// The display curve's table: linear 0..`TONE_TOP`, a shoulder from `KNEE` so that rims and
+/// glow saturate softly rather than clip.
+const TONE_STEPS: usize = 8192;
+const TONE_TOP: f32 = 2.0;
+const KNEE: f32 = 0.8;
+
+/// Draws projector frames; keeps its buffers between frames.
+#[derive(Debug)]
+pub struct Projector {
+    level: f32,
+    /// The node grid's cell, world units.
+    cell: f32,
+    h: f32,
+    lamp: [f32; 3],
+    background: [f32; 3],
+    /// The dyes' optical depth, with `colour = "dye"`.
+    dyes: Option<DyeColours>,
+    /// Per fluid: the optical depth of its own colour as a filter (0: clear).
+    filters: Vec<[f32; 3]>,
+    /// Per fluid: whether it counts in s (it does not mix with fluid 0).
+    immiscible: Vec<bool>,
+    /// The dish in world coordinates (centre x, y; radius), if the scene has one.
+    dish: Option<[f32; 3]>,
+    tone: Vec<u8>,
+    attributes: [Vec<f32>; 3],
+    indicator: [Vec<f32>; 3],
+    field: SampledField,
+    oil: SampledField,
+    /// Per node: the liquid's radiance, c, s and |∇s| (as a share of the steepest).
+    nodes: Vec<Node>,
+    glow: Vec<[f32; 3]>,
+    scratch: Vec<[f32; 3]>,
+}
+
+/// What a node holds: the liquid's radiance (r, g, b), c, s and |∇s| h / `STEEPEST`.
+type Node = [f32; 6];
+
+/// 0 at `e0`, 1 at `e1`, smooth between (either order).
+#[inline(always)]
+fn smoothstep(e0: f32, e1: f32, x: f32) -> f32 {
+    let t = ((x - e0) / (e1 - e0)).clamp(0.0, 1.0);
+    t * t * (3.0 - 2.0 * t)
+}
+
+/// The display curve: identity up to `KNEE`, then an exponential shoulder toward 1.
+fn tone(x: f32) -> f32 {
+    if x <= KNEE { x } else { KNEE + (1.0 - KNEE) * (1.0 - (-(x - KNEE) / (1.0 - KNEE)).exp()) }
+}
+
+impl Projector {
+    pub fn new(scene: &Scene, camera: &Camera) -> Self {
+        let r = &scene.render;
+        let dyes = (r.colour == ColourMode::Dye && !scene.dyes.is_empty()).then(|| DyeColours::new(scene));
+        let main_mixes = scene.fluids.first().is_none_or(|f| f.miscible);
+        let immiscible: Vec<bool> =
+            scene.fluids.iter().enumerate().map(|(k, f)| k > 0 && !(main_mixes && f.miscible)).collect();
+        let filters = scene
+            .fluids
+            .iter()
+            .zip(&immiscible)
+            .map(|(f, &other)| {
+                if dyes.is_some() && !other {
+                    [0.0; 3]
+                } else {
+                    linear(f.colour).map(|c| -c.max(0.01).ln())
+                }
+            })
+            .collect();
+        let h = scene.fluids.first().map_or(1.0, |f| f.h);
+        let pixel = 1.0 / camera.scale_at_centre();
+        Self {
+            level: r.surface_level,
+            cell: r.surface_cell.unwrap_or((h / 3.0).max(MIN_CELL_PIXELS * pixel)),
+            h,
+            lamp: linear(r.lamp),
+            background: linear(r.background),
+            dyes,
+            filters,
+            immiscible,
+            dish: scene.world.dish.map(|d| [d.centre[0], d.centre[1], d.radius]),
+            tone: (0..=TONE_STEPS).map(|k| srgb_of_linear(tone(k as f32 * TONE_TOP / TONE_STEPS as f32))).collect(),
+            attributes: Default::default(),
+            indicator: Default::default(),
+            field: SampledField::default(),
+            oil: SampledField::default(),
+            nodes: Vec::new(),
+            glow: Vec::new(),
+            scratch: Vec::new(),
+        }
+    }
+
+    /// Changes the lamp's colour from the next frame on.
+    pub fn set_lamp(&mut self, rgb: Rgb) {
+        self.lamp = linear(rgb);
+    }
+
+    /// Draws the frame of `view` into `rgb` (`width` × `height`, every pixel written).
+    pub fn draw<V: Vector>(
+        &mut self,
+        view: &ParticleView<'_, V>,
+        camera: &Camera,
+        rgb: &mut [u8],
+        width: usize,
+        height: usize,
+    ) {
+        let vignette = match self.dish {
+            Some([x, y, radius]) => {
+                let c = camera.project([x, y, 0.0]).map_or((0.0, 0.0), |p| (p.x, p.y));
+                Vignette::new(c, radius * camera.scale_at_centre())
+            }
+            None => Vignette::new((0.5 * width as f32, 0.5 * height as f32), 0.5 * width.min(height) as f32),
+        };
+        let grid = self.sample(view, camera, width, height);
+        let lamp = self.lamp;
+        let shade = Shade {
+            nodes: &self.nodes,
+            grid,
+            lamp,
+            empty: lamp.map(|l| l * EMPTY),
+            background: self.background,
+            level: self.level,
+            vignette,
+        };
+        // The glow: 2 × 2 samples per glow pixel, thresholded, blurred.
+        let (gw, gh) = (width.div_ceil(GLOW_SCALE), height.div_ceil(GLOW_SCALE));
+        self.glow.clear();
+        self.glow.resize(gw * gh, [0.0; 3]);
+        let s = GLOW_SCALE as f32;
+        self.glow.par_chunks_mut(gw).enumerate().for_each(|(qy, row)| {
+            for (qx, out) in row.iter_mut().enumerate() {
+                let mut sum = [0.0; 3];
+                for (dx, dy) in [(0.25, 0.25), (0.75, 0.25), (0.25, 0.75), (0.75, 0.75)] {
+                    let p = shade.lit((qx as f32 + dx) * s, (qy as f32 + dy) * s);
+                    for c in 0..3 {
+                        sum[c] += p[c];
+                    }
+                }
+                *out = sum.map(|v| GLOW * (0.25 * v - GLOW_THRESHOLD).max(0.0));
+            }
+        });
+        let weights = gaussian(GLOW_SIGMA * 2.0 * vignette.radius / s);
+        blur(&mut self.glow, &mut self.scratch, gw, &weights);
+        // Where each frame column falls in the glow buffer.
+        let columns: Vec<(usize, f32)> =
+            (0..width).map(|px| cell_of(((px as f32 + 0.5) / s - 0.5).clamp(0.0, (gw - 1) as f32), gw)).collect();
+        let (glow, tone) = (&self.glow, &self.tone);
+        rgb.par_chunks_mut(width * 3).enumerate().for_each_init(Vec::new, |glow_row, (py, out)| {
+            let y = py as f32 + 0.5;
+            let (j, fy) = cell_of((y / s - 0.5).clamp(0.0, (gh - 1) as f32), gh);
+            let (a, b) = (&glow[j * gw..(j + 1) * gw], &glow[(j + 1).min(gh - 1) * gw..][..gw]);
+            glow_row.clear();
+            glow_row.extend(a.iter().zip(b).map(|(a, b)| lerp3(a, b, fy)));
+            for (px, (o, &(i, fx))) in out.chunks_exact_mut(3).zip(&columns).enumerate() {
+                let p = shade.lit(px as f32 + 0.5, y);
+                let g = lerp3(&glow_row[i], &glow_row[(i + 1).min(gw - 1)], fx);
+                for c in 0..3 {
+                    let v = p[c] + g[c];
+                    // Through i32: NaN becomes 0, and the index stays in the table.
+                    o[c] = tone[(v.clamp(0.0, TONE_TOP) * (TONE_STEPS as f32 / TONE_TOP) + 0.5) as i32 as usize];
+                }
+            }
+        });
+    }
+
+    /// Samples the fields over the visible part of the particles' box (padded by h) and makes
+    /// the node values; returns where the grid lies, or `None` with nothing to draw.
+    fn sample<V: Vector>(
+        &mut self,
+        view: &ParticleView<'_, V>,
+        camera: &Camera,
+        width: usize,
+        height: usize,
+    ) -> Option<Grid> {
+        if view.is_empty() {
+            return None;
+        }
+        let (filters, dyes) = (&self.filters, self.dyes.as_ref());
+        let depth = |i: usize| {
+            let mut d = filters.get(usize::from(view.fluids[i])).copied().unwrap_or([0.0; 3]);
+            if let Some(dyes) = dyes {
+                let a = dyes.attributes(view, i);
+                for c in 0..3 {
+                    d[c] += a[c];
+                }
+            }
+            d
+        };
+        let (lo, hi) = view.attributes_and_bounds(3, depth, &mut self.attributes);
+        let (lo, hi) = (lo.to_xyz(), hi.to_xyz());
+        // The view's corners in the world (the camera may be rolled).
+        let corners = [(0.0, 0.0), (width as f32, 0.0), (0.0, height as f32), (width as f32, height as f32)]
+            .map(|(x, y)| camera.unproject_2d(x, y));
+        let pad = self.h + 2.0 * self.cell;
+        let mut bounds = [[0.0f32; 2]; 2];
+        for d in 0..2 {
+            let (v0, v1) = corners.iter().fold((f32::MAX, f32::MIN), |(a, b), c| (a.min(c[d]), b.max(c[d])));
+            bounds[d] = [(lo[d] - pad).max(v0 - pad), (hi[d] + pad).min(v1 + pad)];
+            if !(bounds[d][1] - bounds[d][0]).is_finite() || bounds[d][1] <= bounds[d][0] {
+                return None; // out of view, or a blown-up particle: the run is stopping
+            }
+        }
+        let area = (bounds[0][1] - bounds[0][0]) * (bounds[1][1] - bounds[1][0]);
+        let cell = self.cell.max((area / MAX_NODES as f32).sqrt());
+        let dims = [0, 1].map(|d| ((bounds[d][1] - bounds[d][0]) / cell).ceil() as usize + 1);
+        let origin = V::from_fn(|d| if d < 2 { bounds[d][0] } else { 0.0 });
+        let nodes = NodeGrid { origin, cell, dims: [dims[0], dims[1], 1] };
+        let [a0, a1, a2] = &self.attributes;
+        view.sample_field(&nodes, [a0, a1, a2], 3, &mut self.field);
+        let immiscible = &self.immiscible;
+        let oil = immiscible.iter().any(|&o| o);
+        if oil {
+            let of = |i: usize| [f32::from(u8::from(immiscible.get(usize::from(view.fluids[i])) == Some(&true))), 0.0, 0.0];
+            view.attributes_and_bounds(1, of, &mut self.indicator);
+            view.sample_field(&nodes, [&self.indicator[0], &[], &[]], 1, &mut self.oil);
+        }
+        let (nx, ny) = (dims[0], dims[1]);
+        let (field, s, lamp) = (&self.field, &self.oil.attributes, self.lamp);
+        let rim_scale = self.h / (STEEPEST * 2.0 * cell);
+        self.nodes.clear();
+        self.nodes.resize(nx * ny, [0.0; 6]);
+        self.nodes.par_chunks_mut(nx).enumerate().for_each(|(j, row)| {
+            for (i, out) in row.iter_mut().enumerate() {
+                let k = j * nx + i;
+                let t = field.attributes[k].map(|d| LIQUID * (-d).exp());
+                let (mut oil_fraction, mut steep) = (0.0, 0.0);
+                if oil {
+                    // Central differences, one-sided at the border.
+                    let at = |i: usize, j: usize| s[j * nx + i][0];
+                    let (i0, i1) = (i.saturating_sub(1), (i + 1).min(nx - 1));
+                    let (j0, j1) = (j.saturating_sub(1), (j + 1).min(ny - 1));
+                    let gx = (at(i1, j) - at(i0, j)) * 2.0 / (i1 - i0).max(1) as f32;
+                    let gy = (at(i, j1) - at(i, j0)) * 2.0 / (j1 - j0).max(1) as f32;
+                    oil_fraction = s[k][0];
+                    steep = ((gx * gx + gy * gy).sqrt() * rim_scale).min(1.0);
+                }
+                *out = [lamp[0] * t[0], lamp[1] * t[1], lamp[2] * t[2], field.colour[k], oil_fraction, steep];
+            }
+        });
+        let w0 = camera.unproject_2d(0.0, 0.0);
+        let (wx, wy) = (camera.unproject_2d(1.0, 0.0), camera.unproject_2d(0.0, 1.0));
+        let to = |w: [f32; 2], d: usize| (w[d] - bounds[d][0]) / cell;
+        Some(Grid {
+            nx,
+            ny,
+            u: [to(w0, 0), to(wx, 0) - to(w0, 0), to(wy, 0) - to(w0, 0)],
+            v: [to(w0, 1), to(wx, 1) - to(w0, 1), to(wy, 1) - to(w0, 1)],
+        })
+    }
+}
+
+/// Where the node grid lies: node coordinates u = u[0] + u[1] x + u[2] y of pixel point (x, y),
+/// and v alike (a 2D camera is affine).
+#[derive(Clone, Copy, Debug)]
+struct Grid {
+    nx: usize,
+    ny: usize,
+    u: [f32; 3],
+    v: [f32; 3],
+}
+
+/// Everything a pixel's colour depends on, but the glow.
+struct Shade<'a> {
+    nodes: &'a [Node],
+    grid: Option<Grid>,
+    lamp: [f32; 3],
+    empty: [f32; 3],
+    background: [f32; 3],
+    level: f32,
+    vignette: Vignette,
+}
+
+impl Shade<'_> {
+    /// The light through the dish at pixel point (x, y), before the vignette.
+    #[inline(always)]
+    fn radiance(&self, x: f32, y: f32) -> [f32; 3] {
+        let Some(g) = self.grid else { return self.empty };
+        let u = (g.u[0] + g.u[1] * x + g.u[2] * y).clamp(0.0, (g.nx - 1) as f32);
+        let v = (g.v[0] + g.v[1] * x + g.v[2] * y).clamp(0.0, (g.ny - 1) as f32);
+        let ((i, fu), (j, fv)) = (cell_of(u, g.nx), cell_of(v, g.ny));
+        let (i1, j1) = ((i + 1).min(g.nx - 1), (j + 1).min(g.ny - 1));
+        let n = |i: usize, j: usize| &self.nodes[j * g.nx + i];
+        let (a, b) = (lerp(n(i, j), n(i1, j), fu), lerp(n(i, j1), n(i1, j1), fu));
+        let p = lerp(&a, &b, fv);
+        let level = self.level;
+        let covered = smoothstep(level * (1.0 - COVERAGE_BAND), level * (1.0 + COVERAGE_BAND), p[3]);
+        let surface = SURFACE_RIM * bump((p[3] - level) / (SURFACE_RIM_WIDTH * level));
+        // The oil's rim: the band about s = ½, as bright as the interface is sharp; it takes
+        // the colour of the light through both sides.
+        let oil = OIL_RIM * bump((p[4] - 0.5) / OIL_RIM_WIDTH) * p[5] * covered;
+        [0, 1, 2].map(|c| {
+            let liquid = self.empty[c] + covered * (p[c] - self.empty[c]);
+            liquid + surface * self.lamp[c] + oil * (0.4 * self.lamp[c] + 0.6 * p[c])
+        })
+    }
+
+    /// The light on the screen at pixel point (x, y): vignetted, over the background.
+    #[inline(always)]
+    fn lit(&self, x: f32, y: f32) -> [f32; 3] {
+        let (edge, hot) = self.vignette.at(x, y);
+        if edge == 0.0 {
+            return self.background;
+        }
+        let p = self.radiance(x, y);
+        [0, 1, 2].map(|c| p[c] * hot * edge + self.background[c] * (1.0 - edge))
+    }
+}
+
+/// The dish's edge on the screen: a circle, black beyond it, fading over its outer `EDGE`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Vignette {
+    centre: (f32, f32),
+    radius: f32,
+    inner2: f32,
+    outer2: f32,
+    inv_radius2: f32,
+}
+
+impl Vignette {
+    pub fn new(centre: (f32, f32), radius: f32) -> Self {
+        let radius = radius.max(1e-3);
+        let inner = radius * (1.0 - EDGE);
+        Self { centre, radius, inner2: inner * inner, outer2: radius * radius, inv_radius2: 1.0 / (radius * radius) }
+    }
+
+    /// (edge, hot spot) at (x, y): the edge 1 inside, falling to 0 at the radius; the lamp's
+    /// brightness 1 − `HOT_SPOT` (r/R)².
+    #[inline(always)]
+    pub fn at(&self, x: f32, y: f32) -> (f32, f32) {
+        let (dx, dy) = (x - self.centre.0, y - self.centre.1);
+        let r2 = dx * dx + dy * dy;
+        if r2 >= self.outer2 {
+            return (0.0, 0.0);
+        }
+        let hot = 1.0 - HOT_SPOT * r2 * self.inv_radius2;
+        if r2 <= self.inner2 {
+            return (1.0, hot);
+        }
+        (smoothstep(self.radius, self.radius * (1.0 - EDGE), r2.sqrt()), hot)
+    }
+}
+
+/// The node interval a coordinate (≥ 0) falls in, and the fraction along it.
+#[inline(always)]
+fn cell_of(u: f32, n: usize) -> (usize, f32) {
+    // Through i32: one conversion instruction (u ≥ 0), where float to usize is several.
+    let i = (u as i32 as usize).min(n.saturating_sub(2));
+    (i, u - i as f32)
+}
+
+#[inline(always)]
+fn lerp3(a: &[f32; 3], b: &[f32; 3], f: f32) -> [f32; 3] {
+    [0, 1, 2].map(|c| a[c] + (b[c] - a[c]) * f)
+}
+
+#[inline(always)]
+fn lerp(a: &Node, b: &Node, f: f32) -> Node {
+    std::array::from_fn(|c| a[c] + (b[c] - a[c]) * f)
+}
+
+/// (1 − x²)² within |x| < 1, else 0: a smooth bump of half-width 1.
+#[inline(always)]
+fn bump(x: f32) -> f32 {
+    let b = (1.0 - x * x).max(0.0);
+    b * b
+}
+
+/// Normalised Gaussian weights of standard deviation `sigma` taps, out to 3σ (at least one tap
+/// each side).
+pub fn gaussian(sigma: f32) -> Vec<f32> {
+    let sigma = if sigma.is_finite() { sigma.clamp(0.3, 64.0) } else { 1.0 };
+    let r = (3.0 * sigma).ceil() as i32;
+    let w: Vec<f32> = (-r..=r).map(|k| (-0.5 * (k as f32 / sigma).powi(2)).exp()).collect();
+    let total: f32 = w.iter().sum();
+    w.iter().map(|v| v / total).collect()
+}
+
+/// Blurs the image `buffer` (rows of `width`) by `weights` along x, then y; beyond the edges is
+/// black. Each output pixel sums its taps in order, in parallel over rows.
+pub fn blur(buffer: &mut [[f32; 3]], scratch: &mut Vec<[f32; 3]>, width: usize, weights: &[f32]) {
+    if width == 0 || buffer.is_empty() {
+        return;
+    }
+    let height = buffer.len() / width;
+    let r = weights.len() / 2;
+    scratch.clear();
+    scratch.resize(buffer.len(), [0.0; 3]);
+    scratch.par_chunks_mut(width).zip(buffer.par_chunks(width)).for_each(|(out, row)| {
+        for (x, o) in out.iter_mut().enumerate() {
+            let mut sum = [0.0; 3];
+            let k0 = r.saturating_sub(x);
+            let k1 = weights.len().min(width + r - x);
+            for k in k0..k1 {
+                let p = &row[x + k - r];
+                for c in 0..3 {
+                    sum[c] += weights[k] * p[c];
+                }
+            }
+            *o = sum;
+        }
+    });
+    let scratch = &*scratch;
+    buffer.par_chunks_mut(width).enumerate().for_each(|(y, out)| {
+        out.fill([0.0; 3]);
+        let k0 = r.saturating_sub(y);
+        let k1 = weights.len().min(height + r - y);
+        for k in k0..k1 {
+            let row = &scratch[(y + k - r) * width..][..width];
+            for (o, p) in out.iter_mut().zip(row) {
+                for c in 0..3 {
+                    o[c] += weights[k] * p[c];
+                }
+            }
+        }
+    });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn impulse(n: usize) -> Vec<[f32; 3]> {
+        let mut b = vec![[0.0; 3]; n * n];
+        b[(n / 2) * n + n / 2] = [1.0, 2.0, 4.0];
+        b
+    }
+
+    #[test]
+    fn blur_keeps_the_energy_of_an_impulse_away_from_the_edges() {
+        let n = 41;
+        let mut b = impulse(n);
+        blur(&mut b, &mut Vec::new(), n, &gaussian(3.0));
+        for c in 0..3 {
+            let total: f32 = b.iter().map(|p| p[c]).sum();
+            assert!((total - [1.0, 2.0, 4.0][c]).abs() < 1e-5, "channel {c}: {total}");
+        }
+    }
+
+    #[test]
+    fn blur_is_separable_and_symmetric() {
+        // An impulse blurs to the outer product of the weights: the same along x and y, and
+        // mirror-symmetric about the impulse.
+        let (n, w) = (31, gaussian(2.5));
+        let mut b = impulse(n);
+        blur(&mut b, &mut Vec::new(), n, &w);
+        let (r, m) = (w.len() / 2, n / 2);
+        for y in 0..n {
+            for x in 0..n {
+                let at = |x: usize, y: usize| b[y * n + x][0];
+                let expected = match (x.abs_diff(m), y.abs_diff(m)) {
+                    (dx, dy) if dx <= r && dy <= r => w[r + dx] * w[r + dy],
+                    _ => 0.0,
+                };
+                assert!((at(x, y) - expected).abs() < 1e-7, "({x}, {y})");
+                assert_eq!(at(x, y), at(y, x), "transposed ({x}, {y})");
+                assert_eq!(at(x, y), at(n - 1 - x, y), "mirrored ({x}, {y})");
+            }
+        }
+    }
+
+    #[test]
+    fn gaussian_weights_are_normalised_and_symmetric() {
+        for sigma in [0.1, 1.0, 3.7, f32::NAN, 1e9] {
+            let w = gaussian(sigma);
+            assert!(w.len() % 2 == 1 && w.len() >= 3);
+            assert!((w.iter().sum::<f32>() - 1.0).abs() < 1e-5);
+            assert!(w.iter().zip(w.iter().rev()).all(|(a, b)| a == b));
+        }
+    }
+
+    #[test]
+    fn vignette_is_one_inside_zero_outside_and_falls_smoothly_at_the_edge() {
+        let v = Vignette::new((100.0, 80.0), 50.0);
+        assert_eq!(v.at(100.0, 80.0), (1.0, 1.0), "the centre: full, the hot spot's peak");
+        assert_eq!(v.at(100.0 + 50.0 * (1.0 - EDGE) - 0.01, 80.0).0, 1.0);
+        assert_eq!(v.at(150.0, 80.0).0, 0.0);
+        assert_eq!(v.at(0.0, 0.0), (0.0, 0.0), "outside the dish: nothing of the lamp");
+        let mut last = 1.0;
+        for k in 0..=100 {
+            let r = 47.0 + 3.0 * k as f32 / 100.0;
+            let (e, hot) = v.at(100.0, 80.0 + r);
+            assert!(e <= last && (0.0..=1.0).contains(&e), "monotone at r = {r}");
+            assert!(hot <= 1.0 && hot >= 1.0 - HOT_SPOT);
+            last = e;
+        }
+        let mid = v.at(100.0 - 50.0 * (1.0 - 0.5 * EDGE), 80.0).0;
+        assert!((mid - 0.5).abs() < 1e-3, "half way through the edge: {mid}");
+    }
+
+    #[test]
+    fn the_display_curve_is_monotone_and_saturates_softly() {
+        assert_eq!(tone(0.5), 0.5);
+        assert!(tone(1.0) < 1.0 && tone(TONE_TOP) > 0.99);
+        let mut last = 0.0;
+        for k in 0..=1000 {
+            let t = tone(k as f32 * TONE_TOP / 1000.0);
+            assert!(t >= last);
+            last = t;
+        }
+    }
+}

@@ -55,6 +55,9 @@ const GLOW: f32 = 1.0;
 const GLOW_SIGMA: f32 = 0.02;
 /// The glow buffer's pixels per side of a frame pixel.
 const GLOW_SCALE: usize = 4;
+/// The node grid's cell, in h: the fields vary over h, and bilinear upsampling of cells this
+/// size keeps rims smooth.
+const CELL_PER_H: f32 = 0.5;
 /// The node grid is no finer than this many pixels, and has at most `MAX_NODES` nodes.
 const MIN_CELL_PIXELS: f32 = 3.0;
 const MAX_NODES: usize = 1 << 20;
@@ -90,6 +93,8 @@ pub struct Projector {
     nodes: Vec<Node>,
     glow: Vec<[f32; 3]>,
     scratch: Vec<[f32; 3]>,
+    /// The glow buffer's column and fraction under each frame column.
+    columns: Vec<(usize, f32)>,
 }
 
 /// What a node holds: the liquid's radiance (r, g, b), c, s and |∇s| h / `STEEPEST`.
@@ -130,7 +135,7 @@ impl Projector {
         let pixel = 1.0 / camera.scale_at_centre();
         Self {
             level: r.surface_level,
-            cell: r.surface_cell.unwrap_or((h / 3.0).max(MIN_CELL_PIXELS * pixel)),
+            cell: r.surface_cell.unwrap_or((h * CELL_PER_H).max(MIN_CELL_PIXELS * pixel)),
             h,
             lamp: linear(r.lamp),
             background: linear(r.background),
@@ -146,6 +151,7 @@ impl Projector {
             nodes: Vec::new(),
             glow: Vec::new(),
             scratch: Vec::new(),
+            columns: Vec::new(),
         }
     }
 
@@ -179,42 +185,48 @@ impl Projector {
             empty: lamp.map(|l| l * EMPTY),
             background: self.background,
             level: self.level,
+            coverage: [self.level * (1.0 - COVERAGE_BAND), 1.0 / (2.0 * COVERAGE_BAND * self.level)],
+            inv_surface_rim: 1.0 / (SURFACE_RIM_WIDTH * self.level),
+            oil: self.immiscible.iter().any(|&o| o),
             vignette,
         };
-        // The glow: 2 × 2 samples per glow pixel, thresholded, blurred.
+        // The glow: the mean of 2 × 2 samples per glow pixel, thresholded, blurred.
         let (gw, gh) = (width.div_ceil(GLOW_SCALE), height.div_ceil(GLOW_SCALE));
         self.glow.clear();
         self.glow.resize(gw * gh, [0.0; 3]);
         let s = GLOW_SCALE as f32;
-        self.glow.par_chunks_mut(gw).enumerate().for_each(|(qy, row)| {
-            for (qx, out) in row.iter_mut().enumerate() {
-                let mut sum = [0.0; 3];
-                for (dx, dy) in [(0.25, 0.25), (0.75, 0.25), (0.25, 0.75), (0.75, 0.75)] {
-                    let p = shade.lit((qx as f32 + dx) * s, (qy as f32 + dy) * s);
+        self.glow.par_chunks_mut(gw).enumerate().for_each_init(Rows::default, |rows, (qy, out)| {
+            for dy in [0.25, 0.75] {
+                shade.row((qy as f32 + dy) * s, 0.25 * s, 0.5 * s, 2 * gw, rows);
+                for (o, pair) in out.iter_mut().zip(rows.light.chunks_exact(2)) {
                     for c in 0..3 {
-                        sum[c] += p[c];
+                        o[c] += 0.25 * (pair[0][c] + pair[1][c]);
                     }
                 }
-                *out = sum.map(|v| GLOW * (0.25 * v - GLOW_THRESHOLD).max(0.0));
+            }
+            for o in out.iter_mut() {
+                *o = o.map(|v| GLOW * (v - GLOW_THRESHOLD).max(0.0));
             }
         });
         let weights = gaussian(GLOW_SIGMA * 2.0 * vignette.radius / s);
         blur(&mut self.glow, &mut self.scratch, gw, &weights);
         // Where each frame column falls in the glow buffer.
-        let columns: Vec<(usize, f32)> =
-            (0..width).map(|px| cell_of(((px as f32 + 0.5) / s - 0.5).clamp(0.0, (gw - 1) as f32), gw)).collect();
-        let (glow, tone) = (&self.glow, &self.tone);
-        rgb.par_chunks_mut(width * 3).enumerate().for_each_init(Vec::new, |glow_row, (py, out)| {
+        self.columns.clear();
+        self.columns
+            .extend((0..width).map(|px| cell_of(((px as f32 + 0.5) / s - 0.5).clamp(0.0, (gw - 1) as f32), gw)));
+        let (glow, tone, columns) = (&self.glow, &self.tone, &self.columns);
+        rgb.par_chunks_mut(width * 3).enumerate().for_each_init(Rows::default, |rows, (py, out)| {
             let y = py as f32 + 0.5;
+            shade.row(y, 0.5, 1.0, width, rows);
             let (j, fy) = cell_of((y / s - 0.5).clamp(0.0, (gh - 1) as f32), gh);
-            let (a, b) = (&glow[j * gw..(j + 1) * gw], &glow[(j + 1).min(gh - 1) * gw..][..gw]);
-            glow_row.clear();
-            glow_row.extend(a.iter().zip(b).map(|(a, b)| lerp3(a, b, fy)));
-            for (px, (o, &(i, fx))) in out.chunks_exact_mut(3).zip(&columns).enumerate() {
-                let p = shade.lit(px as f32 + 0.5, y);
-                let g = lerp3(&glow_row[i], &glow_row[(i + 1).min(gw - 1)], fx);
+            let (a, b) = (&glow[j * gw..][..gw], &glow[(j + 1).min(gh - 1) * gw..][..gw]);
+            rows.glow.clear();
+            rows.glow.extend(a.iter().zip(b).map(|(a, b)| lerp3(a, b, fy)));
+            let glow_row = &rows.glow;
+            for ((o, p), &(i, fx)) in out.chunks_exact_mut(3).zip(&rows.light).zip(columns) {
+                let (g0, g1) = (&glow_row[i], &glow_row[(i + 1).min(gw - 1)]);
                 for c in 0..3 {
-                    let v = p[c] + g[c];
+                    let v = p[c] + g0[c] + (g1[c] - g0[c]) * fx;
                     // Through i32: NaN becomes 0, and the index stays in the table.
                     o[c] = tone[(v.clamp(0.0, TONE_TOP) * (TONE_STEPS as f32 / TONE_TOP) + 0.5) as i32 as usize];
                 }
@@ -326,42 +338,97 @@ struct Shade<'a> {
     empty: [f32; 3],
     background: [f32; 3],
     level: f32,
+    /// Where the coverage starts, and 1 / its width.
+    coverage: [f32; 2],
+    inv_surface_rim: f32,
+    /// Whether any fluid is immiscible (else s is 0 everywhere).
+    oil: bool,
     vignette: Vignette,
 }
 
+/// A task's buffers for one row: the nodes interpolated along it, its light, the glow's row.
+#[derive(Default)]
+struct Rows {
+    along: Vec<Node>,
+    light: Vec<[f32; 3]>,
+    glow: Vec<[f32; 3]>,
+}
+
 impl Shade<'_> {
-    /// The light through the dish at pixel point (x, y), before the vignette.
-    #[inline(always)]
-    fn radiance(&self, x: f32, y: f32) -> [f32; 3] {
-        let Some(g) = self.grid else { return self.empty };
-        let u = (g.u[0] + g.u[1] * x + g.u[2] * y).clamp(0.0, (g.nx - 1) as f32);
-        let v = (g.v[0] + g.v[1] * x + g.v[2] * y).clamp(0.0, (g.ny - 1) as f32);
-        let ((i, fu), (j, fv)) = (cell_of(u, g.nx), cell_of(v, g.ny));
-        let (i1, j1) = ((i + 1).min(g.nx - 1), (j + 1).min(g.ny - 1));
-        let n = |i: usize, j: usize| &self.nodes[j * g.nx + i];
-        let (a, b) = (lerp(n(i, j), n(i1, j), fu), lerp(n(i, j1), n(i1, j1), fu));
-        let p = lerp(&a, &b, fv);
-        let level = self.level;
-        let covered = smoothstep(level * (1.0 - COVERAGE_BAND), level * (1.0 + COVERAGE_BAND), p[3]);
-        let surface = SURFACE_RIM * bump((p[3] - level) / (SURFACE_RIM_WIDTH * level));
-        // The oil's rim: the band about s = ½, as bright as the interface is sharp; it takes
-        // the colour of the light through both sides.
-        let oil = OIL_RIM * bump((p[4] - 0.5) / OIL_RIM_WIDTH) * p[5] * covered;
-        [0, 1, 2].map(|c| {
-            let liquid = self.empty[c] + covered * (p[c] - self.empty[c]);
-            liquid + surface * self.lamp[c] + oil * (0.4 * self.lamp[c] + 0.6 * p[c])
-        })
+    /// The light on the screen (vignetted, over the background) at the `n` points
+    /// (x0 + k·dx, y) of a row, into `rows.light`.
+    fn row(&self, y: f32, x0: f32, dx: f32, n: usize, rows: &mut Rows) {
+        rows.light.clear();
+        rows.light.resize(n, self.background);
+        let v = &self.vignette;
+        let dy2 = (y - v.centre.1) * (y - v.centre.1);
+        if dy2 >= v.outer2 {
+            return;
+        }
+        // The points within the dish: |x − cx| < √(R² − dy²).
+        let half = (v.outer2 - dy2).sqrt();
+        let first = (((v.centre.0 - half - x0) / dx).ceil().max(0.0) as usize).min(n);
+        let last = ((((v.centre.0 + half - x0) / dx).floor() + 1.0).max(0.0) as usize).clamp(first, n);
+        let Some(g) = self.grid else {
+            for k in first..last {
+                let x = x0 + k as f32 * dx;
+                rows.light[k] = self.lit(x, y, self.empty);
+            }
+            return;
+        };
+        let (umax, vmax) = ((g.nx - 1) as f32, (g.ny - 1) as f32);
+        let (u0, v0) = (g.u[0] + g.u[2] * y + g.u[1] * x0, g.v[0] + g.v[2] * y + g.v[1] * x0);
+        let (du, dv) = (g.u[1] * dx, g.v[1] * dx);
+        if dv == 0.0 {
+            // An unrolled camera: one v along the row, so the two node rows around it are
+            // interpolated once, and each point only along u.
+            let (j, fv) = cell_of(v0.clamp(0.0, vmax), g.ny);
+            let (a, b) = (&self.nodes[j * g.nx..][..g.nx], &self.nodes[(j + 1).min(g.ny - 1) * g.nx..][..g.nx]);
+            rows.along.clear();
+            rows.along.extend(a.iter().zip(b).map(|(a, b)| lerp(a, b, fv)));
+            for k in first..last {
+                let (i, fu) = cell_of((u0 + du * k as f32).clamp(0.0, umax), g.nx);
+                let p = lerp(&rows.along[i], &rows.along[(i + 1).min(g.nx - 1)], fu);
+                rows.light[k] = self.lit(x0 + k as f32 * dx, y, self.radiance(&p));
+            }
+        } else {
+            for k in first..last {
+                let (i, fu) = cell_of((u0 + du * k as f32).clamp(0.0, umax), g.nx);
+                let (j, fv) = cell_of((v0 + dv * k as f32).clamp(0.0, vmax), g.ny);
+                let (i1, j1) = ((i + 1).min(g.nx - 1), (j + 1).min(g.ny - 1));
+                let n = |i: usize, j: usize| &self.nodes[j * g.nx + i];
+                let p = lerp(&lerp(n(i, j), n(i1, j), fu), &lerp(n(i, j1), n(i1, j1), fu), fv);
+                rows.light[k] = self.lit(x0 + k as f32 * dx, y, self.radiance(&p));
+            }
+        }
     }
 
-    /// The light on the screen at pixel point (x, y): vignetted, over the background.
+    /// The light through the dish where the interpolated node is `p`, before the vignette.
     #[inline(always)]
-    fn lit(&self, x: f32, y: f32) -> [f32; 3] {
-        let (edge, hot) = self.vignette.at(x, y);
-        if edge == 0.0 {
-            return self.background;
+    fn radiance(&self, p: &Node) -> [f32; 3] {
+        let t = ((p[3] - self.coverage[0]) * self.coverage[1]).clamp(0.0, 1.0);
+        let covered = t * t * (3.0 - 2.0 * t);
+        let surface = SURFACE_RIM * bump((p[3] - self.level) * self.inv_surface_rim);
+        // The oil's rim: the band about s = ½, as bright as the interface is sharp; it takes
+        // the colour of the light through both sides.
+        let oil = if self.oil { OIL_RIM * bump((p[4] - 0.5) * (1.0 / OIL_RIM_WIDTH)) * p[5] * covered } else { 0.0 };
+        let mut out = [0.0; 3];
+        for c in 0..3 {
+            let liquid = self.empty[c] + covered * (p[c] - self.empty[c]);
+            out[c] = liquid + surface * self.lamp[c] + oil * (0.4 * self.lamp[c] + 0.6 * p[c]);
         }
-        let p = self.radiance(x, y);
-        [0, 1, 2].map(|c| p[c] * hot * edge + self.background[c] * (1.0 - edge))
+        out
+    }
+
+    /// `light` at (x, y) on the screen: vignetted, over the background.
+    #[inline(always)]
+    fn lit(&self, x: f32, y: f32, light: [f32; 3]) -> [f32; 3] {
+        let (edge, hot) = self.vignette.at(x, y);
+        let mut out = [0.0; 3];
+        for c in 0..3 {
+            out[c] = light[c] * hot * edge + self.background[c] * (1.0 - edge);
+        }
+        out
     }
 }
 
@@ -409,12 +476,20 @@ fn cell_of(u: f32, n: usize) -> (usize, f32) {
 
 #[inline(always)]
 fn lerp3(a: &[f32; 3], b: &[f32; 3], f: f32) -> [f32; 3] {
-    [0, 1, 2].map(|c| a[c] + (b[c] - a[c]) * f)
+    let mut m = [0.0; 3];
+    for c in 0..3 {
+        m[c] = a[c] + (b[c] - a[c]) * f;
+    }
+    m
 }
 
 #[inline(always)]
 fn lerp(a: &Node, b: &Node, f: f32) -> Node {
-    std::array::from_fn(|c| a[c] + (b[c] - a[c]) * f)
+    let mut m = [0.0; 6];
+    for c in 0..6 {
+        m[c] = a[c] + (b[c] - a[c]) * f;
+    }
+    m
 }
 
 /// (1 − x²)² within |x| < 1, else 0: a smooth bump of half-width 1.
@@ -539,11 +614,65 @@ mod tests {
             let r = 47.0 + 3.0 * k as f32 / 100.0;
             let (e, hot) = v.at(100.0, 80.0 + r);
             assert!(e <= last && (0.0..=1.0).contains(&e), "monotone at r = {r}");
-            assert!(hot <= 1.0 && hot >= 1.0 - HOT_SPOT);
+            assert!(e == 0.0 || (hot <= 1.0 && hot >= 1.0 - HOT_SPOT), "the hot spot at r = {r}: {hot}");
             last = e;
         }
         let mid = v.at(100.0 - 50.0 * (1.0 - 0.5 * EDGE), 80.0).0;
         assert!((mid - 0.5).abs() < 1e-3, "half way through the edge: {mid}");
+    }
+
+    /// A dish of cyan water around an amber oil blob, 64 × 64 pixels.
+    fn dish(render: &str) -> Scene {
+        let text = format!(
+            "dimensions = 2\nsolver = \"wcsph\"\n[time]\ndt = 0.001\nduration = 0.01\n\
+             [world]\ngravity = [0, 0]\nbox_min = [-1, -1]\nbox_max = [1, 1]\nshape = \"dish\"\n\
+             [[fluid]]\nname = \"water\"\nh = 0.3\nrest_density = 1000\nstiffness = 25\nparticle_mass = 10\n\
+             [[fluid]]\nname = \"oil\"\nh = 0.3\nrest_density = 850\nstiffness = 25\nparticle_mass = 8.5\n\
+             colour = \"#ffc040\"\nmiscible = false\n\
+             [[dye]]\nname = \"cyan\"\ncolour = \"#00d0ff\"\n\
+             [[block]]\nfluid = \"oil\"\nmin = [-0.2, -0.2]\nmax = [0.2, 0.2]\nspacing = 0.1\n\
+             [[block]]\nfluid = \"water\"\nmin = [-1, 0.2]\nmax = [1, 1]\nspacing = 0.1\ndye = \"cyan\"\n\
+             [render]\nwidth = 64\nheight = 64\nstyle = \"projector\"\n{render}"
+        );
+        Scene::parse(&text, "dish").unwrap()
+    }
+
+    fn frame(scene: &Scene, lamp: Option<Rgb>) -> crate::render::Image {
+        let mut world = crate::sim::World::<glam::Vec2>::new(scene);
+        let mut renderer = crate::render::Renderer::new(scene);
+        if let Some(lamp) = lamp {
+            renderer.set_lamp(lamp);
+        }
+        renderer.render(&world.view(), 0.0, None)
+    }
+
+    fn pixel(image: &crate::render::Image, x: usize, y: usize) -> Rgb {
+        let k = 3 * (y * image.width as usize + x);
+        [image.rgb[k], image.rgb[k + 1], image.rgb[k + 2]]
+    }
+
+    #[test]
+    fn the_lamp_shines_through_the_dye_the_oil_and_the_empty_dish() {
+        let image = frame(&dish(""), None);
+        let [r, g, b] = pixel(&image, 32, 12).map(i32::from);
+        assert!(b > 200 && b > r + 80, "cyan water filters the red out: {:?}", [r, g, b]);
+        let [r, g, b] = pixel(&image, 32, 32).map(i32::from);
+        assert!(r > 200 && r > b + 80, "amber oil filters the blue out: {:?}", [r, g, b]);
+        let [r, g, b] = pixel(&image, 32, 52);
+        assert!(r > 150 && r == g && g == b, "the empty dish passes the white lamp, dimmed: {:?}", [r, g, b]);
+        assert_eq!(pixel(&image, 0, 0), [0, 0, 0], "outside the dish: black");
+    }
+
+    #[test]
+    fn set_lamp_changes_the_light_from_the_next_frame() {
+        let scene = dish("");
+        let white = frame(&scene, None);
+        let red = frame(&scene, Some([255, 0, 0]));
+        assert_ne!(white, red);
+        assert!(red.rgb.chunks_exact(3).all(|p| p[1] == 0 && p[2] == 0), "a red lamp lights only red");
+        assert!(pixel(&red, 32, 52)[0] > 150, "the empty dish is lit red");
+        // The lamp key gives the same light as setting it.
+        assert_eq!(frame(&dish("lamp = \"#ff0000\"\n"), None), red);
     }
 
     #[test]

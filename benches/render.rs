@@ -1,5 +1,5 @@
 //! Splatting: 100 000 particles (a random 2D cloud, density colouring) into a 1024² frame, and
-//! the thesis dam break's 3000 particles into its 512² frame.
+//! the thesis dam break's 3000 particles into its 512² frame; surfaces; the projector look.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use glam::Vec2;
@@ -71,7 +71,30 @@ fn surface_against_step(c: &mut Criterion) {
     group.finish();
 }
 
+/// The projector look at 720² over the 10 000 particles of `scenes/projector_demo_2d.toml`,
+/// stirred for 0.5 s; beside a step of them.
+fn projector(c: &mut Criterion) {
+    let scene = Scene::load_path_or_builtin("projector_demo_2d").expect("builtin");
+    let mut world = World::<Vec2>::new(&scene);
+    for _ in 0..500 {
+        world.step().expect("stable");
+    }
+    let mut group = c.benchmark_group("projector");
+    group.bench_function("step_10k", |b| b.iter(|| world.step().expect("stable")));
+    let mut renderer = Renderer::new(&scene);
+    let view = world.view();
+    let mut buffer = Some(renderer.render(&view, 0.0, None).rgb);
+    group.bench_function("frame_10k_720", |b| {
+        b.iter(|| {
+            let image = renderer.render(&view, 0.0, buffer.take());
+            buffer = Some(image.rgb);
+        })
+    });
+    group.finish();
+}
+
 fn renders(c: &mut Criterion) {
+    projector(c);
     surface_against_step(c);
     splat(c, "render/100k_1024", &cloud(100_000, 1024));
     splat(c, "render/dam_break_3000_512", &Scene::load_path_or_builtin("dam_break_2d").expect("builtin"));

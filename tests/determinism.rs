@@ -107,3 +107,10 @@ fn oil_and_water_2d_is_bit_identical_across_thread_counts() {
     // 1600 particles (2 chunks), two immiscible fluids: the multiphase form of wcsph.
     assert_same_bits("oil_and_water_2d", "0.3", 4);
 }
+
+#[test]
+fn projector_is_bit_identical_across_thread_counts() {
+    // 10 000 particles (10 chunks): two sampled fields, the node values, the glow's rows and
+    // its separable blur, the frame's rows.
+    assert_same_bits("projector_demo_2d", "0.1", 4);
+}

@@ -249,7 +249,7 @@ pub const KEYS: &[KeyDoc] = &[
         "lamp",
         "colour",
         "\"#ffffff\"",
-        "The light `dye_mix = \"absorb\"` filters: the colour of undyed fluid.",
+        "The light `dye_mix = \"absorb\"` filters: the colour of undyed fluid; with `style = \"projector\"`, the projector's lamp.",
     ),
     k("render", "fixed_colour", "colour", "first fluid's colour", "Colour of `colour = \"fixed\"`."),
     k(
@@ -257,7 +257,7 @@ pub const KEYS: &[KeyDoc] = &[
         "style",
         "\"plain\" | \"projector\"",
         "\"plain\"",
-        "How frames are drawn: as the other keys say, or as an overhead projector shows a liquid-light dish: the lamp's light through the interpolated dyes, brighter rims where immiscible fluids meet, a soft glow, the dish's edge vignetted.",
+        "How frames are drawn: as the other keys say, or (2D) as an overhead projector shows a liquid-light dish: the `lamp` through the interpolated dyes (`colour = \"dye\"`, the default with dyes) or the fluids' colours (`\"fluid\"`), by absorption; the empty dish dimmed lamp light; bright rims where fluids that do not mix with the first meet it, thinner ones at the free surface (`surface_level`; `surface_cell` the sample grid, by default h/3, ≥ 3 px); a soft glow; `background` (black by default) outside the dish, or outside the circle inscribed in the view, with a soft edge. It draws no particles, surface outline or box outline.",
     ),
     k("render", "density_range", "[min, max]", "[0, 2·ρ0]", "Density mapped to hue 0 to 1 (HSV, s = v = 1), clamped."),
     k("render", "vmax", "m/s, > 0", "√(2·|g|·box height)", "Speed drawn white in `velocity` colouring; blue at rest."),

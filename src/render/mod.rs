@@ -18,13 +18,13 @@ use tiny_skia::{Paint, PathBuilder, Pixmap, Stroke, Transform};
 
 use camera::{Camera, Projected};
 use colour::ColourMap;
+use projector::Projector;
 use splat::{Disc, Style};
 pub use splat::{Splatter, Threads};
-use projector::Projector;
 use surface::SurfaceDrawer;
 
-use crate::scene::{Rgb, Scene, Shading, Surface};
 use crate::scene::Style as Look;
+use crate::scene::{Rgb, Scene, Shading, Surface};
 use crate::shared::lock;
 use crate::sim::{ParticleView, Vector};
 use colour::FrameColours;

@@ -123,13 +123,11 @@ impl Projector {
             .fluids
             .iter()
             .zip(&immiscible)
-            .map(|(f, &other)| {
-                if dyes.is_some() && !other {
-                    [0.0; 3]
-                } else {
-                    linear(f.colour).map(|c| -c.max(0.01).ln())
-                }
-            })
+            .map(
+                |(f, &other)| {
+                    if dyes.is_some() && !other { [0.0; 3] } else { linear(f.colour).map(|c| -c.max(0.01).ln()) }
+                },
+            )
             .collect();
         let h = scene.fluids.first().map_or(1.0, |f| f.h);
         let pixel = 1.0 / camera.scale_at_centre();
@@ -281,7 +279,8 @@ impl Projector {
         let immiscible = &self.immiscible;
         let oil = immiscible.iter().any(|&o| o);
         if oil {
-            let of = |i: usize| [f32::from(u8::from(immiscible.get(usize::from(view.fluids[i])) == Some(&true))), 0.0, 0.0];
+            let of =
+                |i: usize| [f32::from(u8::from(immiscible.get(usize::from(view.fluids[i])) == Some(&true))), 0.0, 0.0];
             view.attributes_and_bounds(1, of, &mut self.indicator);
             view.sample_field(&nodes, [&self.indicator[0], &[], &[]], 1, &mut self.oil);
         }
@@ -614,7 +613,7 @@ mod tests {
             let r = 47.0 + 3.0 * k as f32 / 100.0;
             let (e, hot) = v.at(100.0, 80.0 + r);
             assert!(e <= last && (0.0..=1.0).contains(&e), "monotone at r = {r}");
-            assert!(e == 0.0 || (hot <= 1.0 && hot >= 1.0 - HOT_SPOT), "the hot spot at r = {r}: {hot}");
+            assert!(e == 0.0 || (1.0 - HOT_SPOT..=1.0).contains(&hot), "the hot spot at r = {r}: {hot}");
             last = e;
         }
         let mid = v.at(100.0 - 50.0 * (1.0 - 0.5 * EDGE), 80.0).0;

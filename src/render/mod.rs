@@ -2,6 +2,7 @@
 //! [`colour::ColourMap`], splatted as anti-aliased discs (depth-sorted in 3D), over the tank
 //! outline drawn with tiny-skia.
 
+mod blur;
 pub mod camera;
 pub mod colour;
 pub mod dye_mix;

@@ -15,7 +15,8 @@ pub fn gaussian(sigma: f32) -> Vec<f32> {
 }
 
 /// Blurs the image `buffer` (rows of `width`) by `weights` along x, then y; beyond the edges is
-/// black. Each output pixel sums its taps in order, in parallel over rows.
+/// black. Each output pixel sums its taps in order (tap 0 first), in parallel over rows; the
+/// sums run tap by tap over whole rows, which vectorise.
 pub fn blur(buffer: &mut [[f32; 3]], scratch: &mut Vec<[f32; 3]>, width: usize, weights: &[f32]) {
     if width == 0 || buffer.is_empty() {
         return;
@@ -25,30 +26,29 @@ pub fn blur(buffer: &mut [[f32; 3]], scratch: &mut Vec<[f32; 3]>, width: usize, 
     scratch.clear();
     scratch.resize(buffer.len(), [0.0; 3]);
     scratch.par_chunks_mut(width).zip(buffer.par_chunks(width)).for_each(|(out, row)| {
-        for (x, o) in out.iter_mut().enumerate() {
-            let mut sum = [0.0; 3];
-            let k0 = r.saturating_sub(x);
-            let k1 = weights.len().min(width + r - x);
-            for k in k0..k1 {
-                let p = &row[x + k - r];
-                for c in 0..3 {
-                    sum[c] += weights[k] * p[c];
-                }
+        let (out, row) = (out.as_flattened_mut(), row.as_flattened());
+        for (k, &w) in weights.iter().enumerate() {
+            // Output x takes input x + k − r, where that is in the row.
+            let (x0, x1) = (r.saturating_sub(k), (width + r).saturating_sub(k).min(width));
+            if x0 >= x1 {
+                continue;
             }
-            *o = sum;
+            let from = &row[3 * (x0 + k - r)..3 * (x1 + k - r)];
+            for (o, p) in out[3 * x0..3 * x1].iter_mut().zip(from) {
+                *o += w * p;
+            }
         }
     });
     let scratch = &*scratch;
     buffer.par_chunks_mut(width).enumerate().for_each(|(y, out)| {
-        out.fill([0.0; 3]);
+        let out = out.as_flattened_mut();
+        out.fill(0.0);
         let k0 = r.saturating_sub(y);
         let k1 = weights.len().min(height + r - y);
         for k in k0..k1 {
-            let row = &scratch[(y + k - r) * width..][..width];
+            let row = scratch[(y + k - r) * width..][..width].as_flattened();
             for (o, p) in out.iter_mut().zip(row) {
-                for c in 0..3 {
-                    o[c] += weights[k] * p[c];
-                }
+                *o += weights[k] * p;
             }
         }
     });

@@ -2,20 +2,21 @@
 //! glass dish of dyed water and coloured oil, and the screen shows the light that gets through.
 //!
 //! The colour field c = Σ V W, the liquid's optical depth d and the fraction s of fluid that
-//! does not mix with the dish's main fluid (fluid 0) are sampled on a coarse node grid (h/3, no
-//! finer than [`MIN_CELL_PIXELS`]; Shepard averages, `sim/field.rs`) and upsampled bilinearly.
-//! Per pixel, in linear RGB:
+//! does not mix with the dish's main fluid (fluid 0) are sampled on a coarse node grid (h/2, no
+//! finer than [`MIN_CELL_PIXELS`]; Shepard averages, `sim/field.rs`) and interpolated
+//! bilinearly at a point per 2 × 2 pixels (rims and edges span several), in linear RGB:
 //! - coverage: a smoothstep of c around `surface_level`, the liquid's soft edge;
 //! - colour: lamp · exp(−d) (Beer–Lambert). d is the dyes' Σ a_k c_k (1 − colour_k) (the
 //!   `absorb` mix of `dye_mix.rs`) plus −ln(colour) of the fluids that filter with their own
 //!   colour (the immiscible ones with dyes, every fluid without). Clear water and the empty dish
 //!   pass the lamp, dimmed a little ([`LIQUID`], [`EMPTY`]);
-//! - rims: bright where |∇s| is large (oil meets water: refraction gathers the light into a
-//!   line) and, thinner, where c crosses the level (the free surface);
+//! - rims: bright about s = ½, as bright as |∇s| is large (oil meets water: refraction gathers
+//!   the light into a line) and, thinner, where c crosses the level (the free surface);
 //! - vignette: the dish's edge (or the circle inscribed in the view) fades into the background
 //!   over its outer [`EDGE`] of the radius; the lamp's hot spot falls off toward it;
 //! - glow: what exceeds [`GLOW_THRESHOLD`], on a quarter-resolution buffer, blurred by a
-//!   separable Gaussian and added back (bloom).
+//!   separable Gaussian (`blur.rs`) and added back (bloom); the frame's pixels interpolate the
+//!   light and the glow bilinearly, through a display curve with a soft shoulder.
 //!
 //! Every loop is a gather over rows (each output value computed by one task, in a fixed order),
 //! so frames are bit-identical for any thread count.
@@ -94,8 +95,10 @@ pub struct Projector {
     nodes: Vec<Node>,
     glow: Vec<[f32; 3]>,
     scratch: Vec<[f32; 3]>,
-    /// The glow buffer's column and fraction under each frame column.
-    columns: Vec<(usize, f32)>,
+    /// The light at half resolution.
+    half: Vec<[f32; 3]>,
+    /// The half-resolution and glow buffers' column and fraction under each frame column.
+    columns: Vec<((usize, f32), (usize, f32))>,
 }
 
 /// What a node holds: the liquid's radiance (r, g, b), c, s and |∇s| h / `STEEPEST`.
@@ -150,6 +153,7 @@ impl Projector {
             nodes: Vec::new(),
             glow: Vec::new(),
             scratch: Vec::new(),
+            half: Vec::new(),
             columns: Vec::new(),
         }
     }
@@ -189,43 +193,62 @@ impl Projector {
             oil: self.immiscible.iter().any(|&o| o),
             vignette,
         };
-        // The glow: the mean of 2 × 2 samples per glow pixel, thresholded, blurred.
-        let (gw, gh) = (width.div_ceil(GLOW_SCALE), height.div_ceil(GLOW_SCALE));
+        // The light at half resolution: a point per 2 × 2 pixels (rims and edges span several).
+        let (hw, hh) = (width.div_ceil(2), height.div_ceil(2));
+        self.half.clear();
+        self.half.resize(hw * hh, [0.0; 3]);
+        self.half.par_chunks_mut(hw).enumerate().for_each_init(Rows::default, |rows, (qy, out)| {
+            shade.row(2.0 * qy as f32 + 1.0, 1.0, 2.0, hw, rows);
+            out.copy_from_slice(&rows.light);
+        });
+        // The glow: the mean of the half-resolution points each glow pixel covers, thresholded
+        // and blurred.
+        let per = GLOW_SCALE / 2;
+        let (gw, gh) = (hw.div_ceil(per), hh.div_ceil(per));
         self.glow.clear();
         self.glow.resize(gw * gh, [0.0; 3]);
-        let s = GLOW_SCALE as f32;
-        self.glow.par_chunks_mut(gw).enumerate().for_each_init(Rows::default, |rows, (qy, out)| {
-            for dy in [0.25, 0.75] {
-                shade.row((qy as f32 + dy) * s, 0.25 * s, 0.5 * s, 2 * gw, rows);
-                for (o, pair) in out.iter_mut().zip(rows.light.chunks_exact(2)) {
-                    for c in 0..3 {
-                        o[c] += 0.25 * (pair[0][c] + pair[1][c]);
+        let half = &self.half;
+        self.glow.par_chunks_mut(gw).enumerate().for_each(|(qy, out)| {
+            let ys = qy * per..((qy + 1) * per).min(hh);
+            for (qx, o) in out.iter_mut().enumerate() {
+                let xs = qx * per..((qx + 1) * per).min(hw);
+                let mut sum = [0.0; 3];
+                for y in ys.clone() {
+                    for p in &half[y * hw + xs.start..y * hw + xs.end] {
+                        for c in 0..3 {
+                            sum[c] += p[c];
+                        }
                     }
                 }
-            }
-            for o in out.iter_mut() {
-                *o = o.map(|v| GLOW * (v - GLOW_THRESHOLD).max(0.0));
+                let inv = 1.0 / (ys.len() * xs.len()) as f32;
+                *o = sum.map(|v| GLOW * (v * inv - GLOW_THRESHOLD).max(0.0));
             }
         });
+        let s = (per * 2) as f32;
         let weights = gaussian(GLOW_SIGMA * 2.0 * vignette.radius / s);
         blur(&mut self.glow, &mut self.scratch, gw, &weights);
-        // Where each frame column falls in the glow buffer.
+        // Where each frame column falls in the half-resolution and glow buffers.
+        let column =
+            |px: usize, scale: f32, n: usize| cell_of(((px as f32 + 0.5) / scale - 0.5).clamp(0.0, (n - 1) as f32), n);
         self.columns.clear();
-        self.columns
-            .extend((0..width).map(|px| cell_of(((px as f32 + 0.5) / s - 0.5).clamp(0.0, (gw - 1) as f32), gw)));
+        self.columns.extend((0..width).map(|px| (column(px, 2.0, hw), column(px, s, gw))));
         let (glow, tone, columns) = (&self.glow, &self.tone, &self.columns);
         rgb.par_chunks_mut(width * 3).enumerate().for_each_init(Rows::default, |rows, (py, out)| {
             let y = py as f32 + 0.5;
-            shade.row(y, 0.5, 1.0, width, rows);
-            let (j, fy) = cell_of((y / s - 0.5).clamp(0.0, (gh - 1) as f32), gh);
-            let (a, b) = (&glow[j * gw..][..gw], &glow[(j + 1).min(gh - 1) * gw..][..gw]);
-            rows.glow.clear();
-            rows.glow.extend(a.iter().zip(b).map(|(a, b)| lerp3(a, b, fy)));
-            let glow_row = &rows.glow;
-            for ((o, p), &(i, fx)) in out.chunks_exact_mut(3).zip(&rows.light).zip(columns) {
-                let (g0, g1) = (&glow_row[i], &glow_row[(i + 1).min(gw - 1)]);
+            let row_of = |buffer: &[[f32; 3]], scale: f32, w: usize, h: usize, into: &mut Vec<[f32; 3]>| {
+                let (j, f) = cell_of((y / scale - 0.5).clamp(0.0, (h - 1) as f32), h);
+                let (a, b) = (&buffer[j * w..][..w], &buffer[(j + 1).min(h - 1) * w..][..w]);
+                into.clear();
+                into.extend(a.iter().zip(b).map(|(a, b)| lerp3(a, b, f)));
+            };
+            row_of(half, 2.0, hw, hh, &mut rows.light);
+            row_of(glow, s, gw, gh, &mut rows.glow);
+            let (light, glow_row) = (&rows.light, &rows.glow);
+            for (o, &((i, fx), (k, fg))) in out.chunks_exact_mut(3).zip(columns) {
+                let (p0, p1) = (&light[i], &light[(i + 1).min(hw - 1)]);
+                let (g0, g1) = (&glow_row[k], &glow_row[(k + 1).min(gw - 1)]);
                 for c in 0..3 {
-                    let v = p[c] + g0[c] + (g1[c] - g0[c]) * fx;
+                    let v = p0[c] + (p1[c] - p0[c]) * fx + g0[c] + (g1[c] - g0[c]) * fg;
                     // Through i32: NaN becomes 0, and the index stays in the table.
                     o[c] = tone[(v.clamp(0.0, TONE_TOP) * (TONE_STEPS as f32 / TONE_TOP) + 0.5) as i32 as usize];
                 }
@@ -386,10 +409,29 @@ impl Shade<'_> {
             let (a, b) = (&self.nodes[j * g.nx..][..g.nx], &self.nodes[(j + 1).min(g.ny - 1) * g.nx..][..g.nx]);
             rows.along.clear();
             rows.along.extend(a.iter().zip(b).map(|(a, b)| lerp(a, b, fv)));
-            for k in first..last {
+            let along = &rows.along;
+            let at = |k: usize| {
                 let (i, fu) = cell_of((u0 + du * k as f32).clamp(0.0, umax), g.nx);
-                let p = lerp(&rows.along[i], &rows.along[(i + 1).min(g.nx - 1)], fu);
-                rows.light[k] = self.lit(x0 + k as f32 * dx, y, self.radiance(&p));
+                let pair = &along[i..i + 2];
+                self.radiance(&lerp(&pair[0], &pair[1], fu))
+            };
+            // Within the inner circle the edge is 1: only the hot spot's r² is left per point.
+            let (inner0, inner1) = if dy2 < v.inner2 {
+                let half = (v.inner2 - dy2).sqrt();
+                let i0 = (((v.centre.0 - half - x0) / dx).ceil().max(0.0) as usize).clamp(first, last);
+                (i0, ((((v.centre.0 + half - x0) / dx).floor() + 1.0).max(0.0) as usize).clamp(i0, last))
+            } else {
+                (first, first)
+            };
+            for k in (first..inner0).chain(inner1..last) {
+                rows.light[k] = self.lit(x0 + k as f32 * dx, y, at(k));
+            }
+            let (hot0, hot1) = (1.0 - HOT_SPOT * dy2 * v.inv_radius2, HOT_SPOT * v.inv_radius2);
+            for (k, out) in rows.light.iter_mut().enumerate().take(inner1).skip(inner0) {
+                let ex = x0 + k as f32 * dx - v.centre.0;
+                let hot = hot0 - hot1 * ex * ex;
+                let p = at(k);
+                *out = [p[0] * hot, p[1] * hot, p[2] * hot];
             }
         } else {
             for k in first..last {

@@ -2,6 +2,7 @@
 //! and consistency check, all collected (not just the first) and located in the text.
 
 mod dyes;
+mod style;
 mod timeline;
 
 use std::ops::Range;
@@ -355,6 +356,7 @@ impl Checker {
         };
         self.diffusion_limit(&fluids, &time);
         let mut render = self.render(&raw.render, dim, &fluids, &blocks, &world, &time);
+        self.style(&raw.render, dim, &dyes, &mut render);
         self.dye_render(&raw.render, &dyes, &mut render);
 
         let initial = blocks.iter().map(|b| estimate_count(b, dim)).fold(0u64, u64::saturating_add);
@@ -748,8 +750,8 @@ impl Checker {
         }
         if surface == Surface::None {
             for (key, given) in [
-                ("surface_level", r.surface_level.is_some()),
-                ("surface_cell", r.surface_cell.is_some()),
+                ("surface_level", r.surface_level.is_some() && r.style != Some(Style::Projector)),
+                ("surface_cell", r.surface_cell.is_some() && r.style != Some(Style::Projector)),
                 ("surface_outline", r.surface_outline.is_some()),
             ] {
                 if given {

@@ -174,6 +174,9 @@ fn run_in<V: Vector>(scene: &Scene, plan: &OutputPlan, progress: &dyn Progress) 
             let time = world.time();
             let view = world.view();
             if let Some(r) = renderer.as_mut() {
+                if scene.timeline.has_lamp() {
+                    r.set_lamp(scene.timeline.lamp(scene.render.lamp, time));
+                }
                 // Particle frames are drawn by the output queue beside the next steps; surface
                 // frames need the particles' field, so they are drawn here.
                 let t1 = Instant::now();

@@ -126,6 +126,11 @@ pub struct Fluid {
     /// False: this fluid and every other form immiscible pairs (no dye exchange; the
     /// multiphase WCSPH formulation of `sim/multiphase.rs`).
     pub miscible: bool,
+    /// σ of the free surface, N/m (WCSPH; Akinci et al. 2013, `sim/akinci2013.rs`).
+    pub surface_tension: f32,
+    /// σ of this fluid's interface with any immiscible fluid, N/m (WCSPH; CSF, `sim/csf.rs`);
+    /// a pair takes the larger of its two fluids' values.
+    pub interface_tension: f32,
 }
 
 #[derive(Clone, Debug)]

@@ -165,6 +165,20 @@ pub const KEYS: &[KeyDoc] = &[
         "false: this fluid forms an immiscible pair with every other fluid. Immiscible pairs exchange no dye, and wcsph (the only solver that takes it) switches to its multiphase form: pressure force −Σ m_j (p_i + p_j)/(ρ_i ρ_j) ∇W_ij, density diffusion only within a fluid, hydrostatic start through stacked blocks.",
     ),
     k(
+        "fluid",
+        "surface_tension",
+        "N/m, 0 to 10",
+        "0",
+        "wcsph only: σ of the fluid's free surface (water 0.072), by Akinci, Akinci & Teschner's (2013) cohesion and curvature forces among the fluid's particles, their coefficient γ = σ/(λ ρ0² h²) from the cohesion's tension of a flat surface in the continuum. Shapes follow (squares round up, drops merge); the Laplace pressure does not yet (docs/validation.md). Needs steps of at most about 0.25 √(ρ0 dx³/(2π σ)) (in 2D with ρ0 per m depth); adaptive steps keep to it.",
+    ),
+    k(
+        "fluid",
+        "interface_tension",
+        "N/m, 0 to 10",
+        "0",
+        "wcsph only: σ of the interface between this fluid and the fluids it forms an immiscible pair with (a pair takes the larger of its two values), by the continuum surface force of Brackbill et al. (1992) in Morris's (2000) SPH form. Needs an immiscible pair (`miscible = false` on one of the fluids).",
+    ),
+    k(
         "block",
         "fluid",
         "string",

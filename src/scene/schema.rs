@@ -150,6 +150,8 @@ pub struct RawFluid {
     pub dyes: Option<BTreeMap<String, f64>>,
     pub dye_diffusion: Option<f64>,
     pub miscible: Option<bool>,
+    pub surface_tension: Option<f64>,
+    pub interface_tension: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]

@@ -2,6 +2,7 @@
 //! and consistency check, all collected (not just the first) and located in the text.
 
 mod dyes;
+mod tension;
 
 use std::ops::Range;
 
@@ -327,6 +328,7 @@ impl Checker {
         let solver = raw.solver.unwrap_or(Solver::Muller2003);
         let dyes = self.dyes(&raw);
         let mut fluids = self.fluids(&raw, solver);
+        self.tension(&raw, solver, &mut fluids);
         self.fluid_dyes(&raw, &dyes, &mut fluids);
         self.walls(&raw, solver, &fluids, &mut world, dim);
         let mut blocks = self.blocks(&raw, &fluids, &world, dim);
@@ -494,6 +496,9 @@ impl Checker {
                     }
                     (m, _) => m.unwrap_or(true),
                 },
+                // Filled in by `tension`.
+                surface_tension: 0.0,
+                interface_tension: 0.0,
             };
             if let Some(first) = fluids.first()
                 && first.h != fluid.h

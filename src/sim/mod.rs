@@ -6,7 +6,9 @@
 //! every step, so that the solver's lane loops read contiguous memory; each particle carries its
 //! id, and outputs are written in id order.
 
+pub mod akinci2013;
 pub mod boundary;
+mod csf;
 mod disjoint;
 mod dye;
 pub mod field;
@@ -260,6 +262,7 @@ impl<V: Vector> Method<V> {
                 if multiphase::needed(scene) {
                     wcsph.set_multiphase();
                 }
+                wcsph.set_tension(scene);
                 let w = &scene.world;
                 if w.walls == Walls::Periodic {
                     wcsph.set_periodic(V::from_xyz(w.box_min), V::from_xyz(w.box_max));
@@ -694,7 +697,8 @@ impl<V: Vector> World<V> {
             let g = f64::from(glam::Vec3::from_array(self.gravity).length());
             let total_mass: f64 = self.mass[..n].iter().map(|&m| f64::from(m)).sum();
             self.energy_per_turn = total_mass * g * diagonal;
-            self.energy_available = self.kinetic_energy() + self.energy_per_turn + self.internal_energy();
+            let tension = if let Method::Wcsph(w) = &self.solver { w.tension_energy(&self.mass[..n], &self.fluid) } else { 0.0 };
+            self.energy_available = self.kinetic_energy() + self.energy_per_turn + self.internal_energy() + tension;
         }
         let t2 = Instant::now();
         let gravity = self.gravity_at(self.time());

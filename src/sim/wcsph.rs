@@ -29,7 +29,10 @@ use super::grid::Grid;
 use super::kernels::WendlandC2;
 use super::lanes::{Kernel, Lanes, dispatch, pad_for_lanes};
 use super::lanes::{LANES, chunk_for};
+use super::akinci2013::{Neighbours, SurfaceTension};
+use super::csf::InterfaceTension;
 use super::multiphase;
+use crate::scene::Scene;
 
 /// Material constants of one fluid.
 #[derive(Clone, Copy, Debug)]
@@ -223,6 +226,12 @@ pub struct Wcsph<V: Vector> {
     /// particle's fluid index as f32 (padded), which it reads.
     multiphase: bool,
     tag: Vec<f32>,
+    /// Surface tension (Akinci et al. 2013) and interface tension (CSF), only when the scene
+    /// sets a tension: other scenes run no tension pass.
+    surface_tension: Option<Box<SurfaceTension<V>>>,
+    interface_tension: Option<Box<InterfaceTension<V>>>,
+    /// The larger of each fluid's surface and interface tension, N/m.
+    tension_sigma: Vec<f32>,
 }
 
 /// δ of the density diffusion: 0.1, the value Molteni & Colagrossi and Antuono et al. use.
@@ -253,7 +262,32 @@ impl<V: Vector> Wcsph<V> {
             concentration_gradient: Default::default(),
             multiphase: false,
             tag: Vec::new(),
+            surface_tension: None,
+            interface_tension: None,
+            tension_sigma: Vec::new(),
         }
+    }
+
+    /// Takes the surface and interface tensions of `scene`'s fluids (none if all are 0).
+    pub fn set_tension(&mut self, scene: &Scene) {
+        self.surface_tension = SurfaceTension::of(scene).map(Box::new);
+        self.interface_tension = InterfaceTension::of(scene).map(Box::new);
+        self.tension_sigma = scene.fluids.iter().map(|f| f.surface_tension.max(f.interface_tension)).collect();
+    }
+
+    /// A bound on the energy the tensions can give the flow, J: σ times the surface of every
+    /// particle as a droplet of its own, π dx (2D, per metre of depth) or π dx² (3D) with
+    /// dx = (m/ρ0)^(1/d). The guard's energy budget adds it (0 without tension).
+    pub fn tension_energy(&self, mass: &[f32], fluid: &[u16]) -> f64 {
+        if self.tension_sigma.iter().all(|&s| s == 0.0) {
+            return 0.0;
+        }
+        let d = V::DIM as f64;
+        let per_particle = |f: u16, m: f32| {
+            let dx = (f64::from(m) / f64::from(self.fluids[f as usize].rest_density)).powf(1.0 / d);
+            f64::from(self.tension_sigma[f as usize]) * std::f64::consts::PI * dx.powf(d - 1.0)
+        };
+        fluid.iter().zip(mass).map(|(&f, &m)| per_particle(f, m)).sum()
     }
 
     /// Switches to the multiphase formulation of [`multiphase`].
@@ -523,6 +557,19 @@ impl<V: Vector> Wcsph<V> {
         let grad = self.kernel.grad_constant();
         let g = gravity.to_xyz();
         let chunk = chunk_for(n);
+        let near = Neighbours {
+            grid,
+            x: s.x,
+            fluid: s.fluid,
+            mass: s.mass,
+            rho: &self.rho,
+            volume: &self.volume,
+            period: self.period,
+            kernel: self.kernel,
+            n,
+        };
+        let surface = self.surface_tension.as_mut().map(|t| t.accelerations(&near));
+        let interface = self.interface_tension.as_mut().map(|t| t.accelerations(&near));
         if self.period.is_some() {
             // Every slot is written below.
             for d in 0..V::DIM {
@@ -548,6 +595,13 @@ impl<V: Vector> Wcsph<V> {
             for d in 0..V::DIM {
                 for a in out[d].iter_mut() {
                     *a = *a * grad + g[d];
+                }
+            }
+            for tension in [surface, interface].into_iter().flatten() {
+                for d in 0..V::DIM {
+                    for (a, t) in out[d].iter_mut().zip(&tension[d][range.clone()]) {
+                        *a += t;
+                    }
                 }
             }
         })

@@ -26,6 +26,7 @@ pub const BUILTIN: &[Builtin] = builtin_scenes![
     "rotating_tank_2d",
     "dye_mixing_2d",
     "oil_and_water_2d",
+    "drop_2d",
     "bench/block_2d_100k",
     "bench/block_3d_100k",
     "bench/block_2d_1m",

@@ -13,7 +13,9 @@ use std::fmt;
 use std::path::Path;
 
 pub use builtin::{BUILTIN, Builtin, DEFAULT_SCENE, builtin};
-pub use schema::{ColourMode, DyeMix, Integrator, Placement, Projection, Shading, Shape, Solver, Style, Surface, Walls};
+pub use schema::{
+    ColourMode, DyeMix, Integrator, Placement, Projection, Shading, Shape, Solver, Style, Surface, Walls,
+};
 pub use validate::MAX_SURFACE_NODES;
 
 /// sRGB colour, 8 bits per channel.

@@ -12,10 +12,11 @@ use toml::de::DeTable;
 use super::locate::{KeyPath, Seg, entry_spans, line_col, path_at, span_of};
 use super::recover;
 use super::schema::{
-    DyeMix, Integrator, Placement, Projection, RawOutline, RawRender, RawScene, Shading, Shape, Solver, Style, Surface, Walls,
+    DyeMix, Integrator, Placement, Projection, RawOutline, RawRender, RawScene, Shading, Shape, Solver, Style, Surface,
+    Walls,
 };
 use super::{
-    Barrier, Block, Dish, ColourMode, Diagnostic, Fill, Fluid, MAX_PARTICLES, RenderSettings, Rgb, Scene, SceneError,
+    Barrier, Block, ColourMode, Diagnostic, Dish, Fill, Fluid, MAX_PARTICLES, RenderSettings, Rgb, Scene, SceneError,
     TimeSettings, WorldSettings,
 };
 

@@ -4,7 +4,7 @@
 //! by the correction K_ij = 2ρ0/(ρ_i + ρ_j), which strengthens the pull where the surface thins
 //! the density:
 //!
-//! a_i = −Σ_j γ_ij K_ij m_j [C(r) x̂_ij + C(h/2) (n_i − n_j)],  n_i = h Σ_j V_j ∇W_ij,
+//! a_i = −Σ_j γ_ij K_ij m_j [C(r) x̂_ij + w C(h/2) (n_i − n_j)],  n_i = h Σ_j V_j ∇W_ij,
 //!
 //! with the Wendland kernel's ∇W, V_j = m_j/ρ_j, and Akinci's cohesion spline
 //! C(r) = (32/π) h^−(d+6) × {(h − r)³ r³ for r > h/2; 2(h − r)³ r³ − h⁶/64 for 0 < r ≤ h/2},
@@ -14,8 +14,9 @@
 //!
 //! Two changes make γ one coefficient in consistent units and the scene's σ a tension in N/m:
 //! - the paper's curvature force −γ m_i (n_i − n_j) carries no m_j, so its weight against the
-//!   cohesion changes with the particle size; here it is weighted like one cohesion pair at the
-//!   spline's peak, m_j C(h/2), and its sum over neighbours becomes a volume integral;
+//!   cohesion changes with the particle size; here it is weighted like a quarter of one
+//!   cohesion pair at the spline's peak, w m_j C(h/2) with w = [`CURVATURE_WEIGHT`], and its
+//!   sum over neighbours becomes a volume integral;
 //! - γ = σ / (λ_d ρ0² h²), where λ_d is the cohesion's σ of a flat surface in the continuum
 //!   (the energy of the pairs a plane cuts, half per side): σ = (ρ0²/3) γ ∫ C r³ dr in 2D and
 //!   (π/8) ρ0² γ ∫ C r⁴ dr in 3D ([`continuum_lambda`]; both integrals scale as h²).
@@ -24,7 +25,7 @@
 //! not follow σ/R (docs/validation.md). The cohesion compresses the liquid by a bulk pressure
 //! about 25 σ/R at R/dx = 8, which shifts with the particle arrangement by more than σ/R, and
 //! the curvature force lowers a drop's pressure the more the smaller the drop. The shapes are
-//! right: squares round up, drops merge.
+//! right: squares and cubes round up, drops merge.
 //!
 //! A fluid's body is itself and, in a scene without immiscible fluids, every other fluid.
 //! Walls take no part (no adhesion). Every sum is a gather in a fixed order.
@@ -123,6 +124,13 @@ pub fn continuum_lambda(dim: usize) -> f64 {
     if dim == 2 { c * sum / 3.0 } else { std::f64::consts::PI / 8.0 * c * sum }
 }
 
+/// The curvature force's weight per neighbour, in units of one cohesion pair at the spline's
+/// peak, m_j C(h/2). At 1 it pushes a 3D cube's surface out (the median distance from the
+/// centre grows 20 % in 0.05 s, the corners stay) and lowers a 2D drop's pressure by 70 Pa;
+/// at 1/4 the cube's corners pull in to the sphere of its volume (within 1 %) and 2D squares
+/// round up as fast (aspect 1.02 after 1 s at R/dx = 15).
+const CURVATURE_WEIGHT: f32 = 0.25;
+
 /// γ of a fluid of surface tension `sigma`, rest density `rho0` and support radius `h` in
 /// `dim` dimensions.
 pub fn gamma(dim: usize, sigma: f32, rho0: f32, h: f32) -> f32 {
@@ -190,7 +198,7 @@ impl<V: Vector> SurfaceTension<V> {
             sum * h
         });
         let c = 32.0 / std::f32::consts::PI / h.powi(V::DIM as i32 + 6);
-        let peak = c * spline(0.5 * h, h);
+        let peak = CURVATURE_WEIGHT * c * spline(0.5 * h, h);
         let nrm = [&normal[0][..], &normal[1][..], if V::DIM == 3 { &normal[2][..] } else { &[] }];
         let normal_of = |i: usize| V::from_fn(|d| nrm[d][i]);
         let mut out = std::mem::take(&mut self.acceleration);

@@ -697,7 +697,8 @@ impl<V: Vector> World<V> {
             let g = f64::from(glam::Vec3::from_array(self.gravity).length());
             let total_mass: f64 = self.mass[..n].iter().map(|&m| f64::from(m)).sum();
             self.energy_per_turn = total_mass * g * diagonal;
-            let tension = if let Method::Wcsph(w) = &self.solver { w.tension_energy(&self.mass[..n], &self.fluid) } else { 0.0 };
+            let tension =
+                if let Method::Wcsph(w) = &self.solver { w.tension_energy(&self.mass[..n], &self.fluid) } else { 0.0 };
             self.energy_available = self.kinetic_energy() + self.energy_per_turn + self.internal_energy() + tension;
         }
         let t2 = Instant::now();

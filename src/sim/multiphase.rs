@@ -21,8 +21,9 @@
 //! - a start in hydrostatic equilibrium through stacked blocks: a particle's pressure is the
 //!   weight of every block above it, each at its fluid's ρ0 ([`stacked_pressure`]).
 //!
-//! There is no interface tension: the fluids stay apart because each particle belongs to one
-//! fluid for good, and the interface is as sharp as the particles are.
+//! The fluids stay apart because each particle belongs to one fluid for good, and the
+//! interface is as sharp as the particles are; its tension, when a scene sets
+//! `interface_tension`, is the continuum surface force of [`super::csf`].
 
 use rayon::prelude::*;
 

@@ -24,13 +24,13 @@
 use rayon::prelude::*;
 
 use super::Vector;
+use super::akinci2013::{Neighbours, SurfaceTension};
+use super::csf::InterfaceTension;
 use super::disjoint::{Disjoint, fill_chunks};
 use super::grid::Grid;
 use super::kernels::WendlandC2;
 use super::lanes::{Kernel, Lanes, dispatch, pad_for_lanes};
 use super::lanes::{LANES, chunk_for};
-use super::akinci2013::{Neighbours, SurfaceTension};
-use super::csf::InterfaceTension;
 use super::multiphase;
 use crate::scene::Scene;
 

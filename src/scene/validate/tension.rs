@@ -1,9 +1,9 @@
 //! Validation of the tension keys: `[[fluid]] surface_tension` (free surfaces, Akinci et al.
 //! 2013) and `interface_tension` (between immiscible fluids, CSF), both WCSPH only.
 
+use super::super::Fluid;
 use super::super::locate::KeyPath;
 use super::super::schema::{RawScene, Solver};
-use super::super::Fluid;
 use super::Checker;
 
 /// The largest σ taken, N/m: a hundred times water's 0.072. More would only be a typing slip;

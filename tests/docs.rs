@@ -86,6 +86,8 @@ fn documented_numeric_defaults_are_applied() {
             ("fluid", "artificial_viscosity") => f.artificial_viscosity.into(),
             ("fluid", "background_pressure") => f.background_pressure.into(),
             ("fluid", "dye_diffusion") => f.dye_diffusion.into(),
+            ("fluid", "surface_tension") => f.surface_tension.into(),
+            ("fluid", "interface_tension") => f.interface_tension.into(),
             ("dye", "absorption") => dyed.dyes[0].absorption.into(),
             ("render", "width") => r.width.into(),
             ("render", "height") => r.height.into(),

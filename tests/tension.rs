@@ -140,11 +140,11 @@ fn free_square(n: usize, sigma: f32, t: f32) -> World<Vec2> {
 /// ≤ 1e-2 σ/μ after 1 s. Measured (docs/validation.md): aspect 1.019 and 1.013, met; speed
 /// 2.9e-2 σ/μ and a pressure difference of the wrong sign (−26 Pa against +3.8 Pa), missed.
 /// The test holds the aspect target and the measured speed with a margin (5e-2 σ/μ) and
-/// prints the pressures; quick (R/dx ≈ 8.5 and 5.6): aspect 1.08.
+/// prints the pressures; quick (R/dx ≈ 8.5 and 11.3): aspect 1.08.
 #[test]
-#[ignore = "long: two drops for 1 s each at R/dx = 8.5 and 15 (LIQUIDLIGHT_QUICK=1: 5.6 and 8.5)"]
+#[ignore = "long: two drops for 1 s each at R/dx = 8.5 and 15 (LIQUIDLIGHT_QUICK=1: 8.5 and 11.3)"]
 fn square_drops_round_up_with_surface_tension() {
-    let (small, large) = if quick() { (10, 15) } else { (15, 27) };
+    let (small, large) = if quick() { (15, 20) } else { (15, 27) };
     let t = 1.0;
     let a = measure(&mut free_square(small, SIGMA, t), 0);
     let b = measure(&mut free_square(large, SIGMA, t), 0);

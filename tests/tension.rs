@@ -212,9 +212,9 @@ fn two_nearby_drops_merge() {
 /// An oil square (ρ0 = 850) in water, filling a box with wall particles, with interface
 /// tension σ: it rounds up, and the pressure inside exceeds the water's by σ/R after 2 s.
 /// Targets at R/dx ≈ 15: Laplace pressure within 5 %, aspect ≤ 1.05, speed ≤ 1e-2 σ/μ.
-/// Measured: +5.66 %, 1.029 and 0.54e-2 σ/μ (+6.25 %, 1.039 at 1 s and R/dx ≈ 8.5): the
-/// pressure target is missed by a hair, so the test holds 7 % there (10 % quick), and the
-/// other two targets as they are (aspect 1.08 quick).
+/// Measured: +5.74 %, 1.026 and 0.55e-2 σ/μ (+2.84 %, 1.045 at R/dx ≈ 8.5): the pressure
+/// target is missed by a hair at 15, so the test holds 7 % there (5 % quick), and the other
+/// two targets as they are (aspect 1.08 quick).
 #[test]
 #[ignore = "long: an oil drop in water for 2 s at R/dx = 15 (LIQUIDLIGHT_QUICK=1: 8.5)"]
 fn an_oil_square_in_water_rounds_up_with_the_laplace_pressure() {
@@ -225,7 +225,7 @@ fn an_oil_square_in_water_rounds_up_with_the_laplace_pressure() {
     let dp = d.p_in - d.p_out;
     let error = dp / laplace - 1.0;
     let speed_bound = 1e-2 * SIGMA / MU;
-    let tol = if quick() { 0.10 } else { 0.07 };
+    let tol = if quick() { 0.05 } else { 0.07 };
     eprintln!(
         "interface tension, R/dx = {:.1}: p_in {:.3} Pa, p_out {:.3} Pa, Δp {dp:.4} Pa vs σ/R {laplace:.4} Pa \
          ({:+.2} %); aspect {:.4}; max speed {:.3e} m/s = {:.3} × 1e-2 σ/μ",

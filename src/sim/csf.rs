@@ -9,8 +9,8 @@
 //! where c is 1 on particle i's own fluid and 0 on the fluids it forms an immiscible pair with,
 //! so n_i is the colour gradient, pointing into i's fluid, with |n| integrating to 1 across the
 //! interface; the force integrates to the Laplace jump σκ. The curvature is Morris's corrected
-//! divergence over the neighbours whose normal is reliable (|n_j| > ε = 0.1/h, n̂_j turned
-//! into i's orientation for a particle of the other fluid):
+//! divergence over the neighbours whose normal is reliable (|n_j| > ε = 0.01/h, n̂_j turned
+//! into i's orientation for a particle of the other fluid; ε as Morris's):
 //! κ_i = −d Σ_j N_j V_j (n̂_j − n̂_i)·∇W_ij / Σ_j N_j V_j (x_j − x_i)·∇W_ij; the denominator
 //! is d over a whole neighbourhood, and dividing by it corrects the sum for the neighbours left
 //! out. σ_i is the mean of the pairs' σ over i's neighbours of other fluids, weighted like n_i
@@ -21,8 +21,11 @@ use super::Vector;
 use super::akinci2013::{Neighbours, fill_vectors};
 use crate::scene::Scene;
 
-/// |n| below which a normal is too short to give a direction, times h.
-const RELIABLE: f32 = 0.1;
+/// |n| below which a normal is too short to give a direction, times h: Morris's ε = 0.01/h.
+/// The Laplace pressure of an oil drop in water at R/dx = 8.5 is 2.8 % high with it, 4.6 % at
+/// 0.02, 6.2 % at 0.1 and 12.8 % at 0.3 (the band of reliable normals then misses part of the
+/// force), 2.2 % at 0.001.
+const RELIABLE: f32 = 0.01;
 
 /// The interface-tension pass and its scratch.
 #[derive(Debug)]

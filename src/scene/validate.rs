@@ -3,6 +3,7 @@
 
 mod dyes;
 mod style;
+mod tension;
 mod timeline;
 
 use std::ops::Range;
@@ -338,6 +339,7 @@ impl Checker {
         let solver = raw.solver.unwrap_or(Solver::Muller2003);
         let dyes = self.dyes(&raw);
         let mut fluids = self.fluids(&raw, solver);
+        self.tension(&raw, solver, &mut fluids);
         self.fluid_dyes(&raw, &dyes, &mut fluids);
         self.walls(&raw, solver, &fluids, &mut world, dim);
         let mut blocks = self.blocks(&raw, &fluids, &world, dim);
@@ -529,6 +531,9 @@ impl Checker {
                     }
                     (m, _) => m.unwrap_or(true),
                 },
+                // Filled in by `tension`.
+                surface_tension: 0.0,
+                interface_tension: 0.0,
             };
             if let Some(first) = fluids.first()
                 && first.h != fluid.h

@@ -184,3 +184,8 @@ fn golden_event_set_2d() {
 fn golden_event_clear_2d() {
     golden("event_clear_2d");
 }
+
+#[test]
+fn golden_event_lamp_2d() {
+    golden("event_lamp_2d");
+}

@@ -490,7 +490,8 @@ mod tests {
         };
         assert_eq!(timeline.omega(1.0), 2.0);
         timeline.modulations.push(Modulation { event: 0, param: Param::Omega, gain: 0.5, values: vec![0.0, 1.0] });
-        assert_eq!(timeline.omega(0.15), 0.6 + 0.5);
+        // The track's 0.3 at 0.15 s, plus 0.5 × frame 1's loudness.
+        assert!((timeline.omega(0.15) - (0.3 + 0.5)).abs() < 1e-6);
     }
 
     #[test]

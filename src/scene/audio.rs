@@ -166,7 +166,7 @@ pub fn beat_wav() -> Vec<u8> {
             let t = f64::from(i) / 4000.0;
             let beat = (t * 2.0).floor();
             let since = t - beat / 2.0;
-            let accent = if beat as u64 % 4 == 0 { 1.0 } else { 0.55 };
+            let accent = if (beat as u64).is_multiple_of(4) { 1.0 } else { 0.55 };
             let pitch = 55.0 * (1.0 + 1.5 * (-since / 0.03).exp());
             let kick = accent * (-since / 0.15).exp() * (std::f64::consts::TAU * pitch * since).sin();
             let tone = 0.05 * (std::f64::consts::TAU * 440.0 * t).sin();

@@ -182,7 +182,7 @@ impl Event {
 
 /// One line about `event` for `check`: when, what, where.
 pub fn describe(event: &Event) -> String {
-    use crate::human::num;
+    use crate::human::approx as num;
     let v = |p: &[f32; 3]| format!("({}, {})", num(p[0].into()), num(p[1].into()));
     let what = match &event.action {
         Action::Drop { fluid, centres, radius, .. } => {

@@ -584,7 +584,9 @@ impl Checker {
         let mut t = from;
         let mut k = 0;
         while t < cx.duration && timeline.events.len() < MAX_EVENTS {
-            let kind = kinds[rng.random_range(0..kinds.len())];
+            // The kinds in turn (one listed twice comes twice as often), each with drawn
+            // places and sizes: every kind is heard, whatever the seed.
+            let kind = kinds[k % kinds.len()];
             let somewhere = |rng: &mut Pcg64Mcg, within: f32| -> [f32; 3] {
                 let o = random_in_ball(rng, cx.dim);
                 std::array::from_fn(|d| centre[d] + within * o[d])
@@ -598,7 +600,7 @@ impl Checker {
                         dyes[rng.random_range(0..cx.dyes.len())] = 1.0;
                     }
                     let spacing = rest_spacing(&cx.fluids[fluid], cx.dim);
-                    let radius = (reach * rng.random_range(0.06..0.12)).max(2.0 * spacing);
+                    let radius = (reach * rng.random_range(0.1..0.22)).max(2.0 * spacing);
                     let at = somewhere(&mut rng, (reach - radius) * 0.8);
                     added = added.saturating_add(drop_lattice([0.0; 3], radius, spacing, cx.dim).len() as u64);
                     (0.0, Action::Drop { fluid, dyes, centres: vec![at], radius })
@@ -618,11 +620,11 @@ impl Checker {
                         centre: somewhere(&mut rng, reach * 0.5),
                         path: Vec::new(),
                         radius,
-                        // Gentle: 0.1 to 0.3 of the reach a second, a third of that for a
+                        // Gentle: 0.2 to 0.45 of the reach a second, a third of that for a
                         // radial push (it squeezes the liquid rather than moving it round).
                         strength: sign
                             * reach
-                            * rng.random_range(0.1..0.3)
+                            * rng.random_range(0.2..0.45)
                             * if shape == FieldShape::Radial { 0.33 } else { 1.0 },
                         falloff: Falloff::Smooth,
                         direction: [angle.cos(), angle.sin(), 0.0],
@@ -641,7 +643,7 @@ impl Checker {
             };
             timeline.events.push(Event { name: Some(format!("auto-{k}")), at: t, duration, ease, action });
             k += 1;
-            t += f64::from(every);
+            t = from + k as f64 * auto.every;
         }
         added
     }

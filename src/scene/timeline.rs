@@ -93,20 +93,10 @@ pub struct Hand {
 impl Hand {
     /// The centre at time `t`: the path's keyframes interpolated linearly, held at the ends.
     pub fn centre_at(&self, t: f64) -> [f32; 3] {
-        let p = &self.path;
-        match p.len() {
-            0 => self.centre,
-            _ if t <= p[0].0 => p[0].1,
-            _ => {
-                let k = p.partition_point(|(tk, _)| *tk <= t);
-                if k >= p.len() {
-                    return p[p.len() - 1].1;
-                }
-                let ((t0, a), (t1, b)) = (p[k - 1], p[k]);
-                let u = ((t - t0) / (t1 - t0)) as f32;
-                std::array::from_fn(|d| a[d] + (b[d] - a[d]) * u)
-            }
+        if self.path.is_empty() {
+            return self.centre;
         }
+        interpolate(&self.path, t, |a, b, u| std::array::from_fn(|d| a[d] + (b[d] - a[d]) * u))
     }
 }
 
@@ -313,19 +303,24 @@ pub fn drop_lattice(centre: [f32; 3], radius: f32, spacing: f32, dim: usize) -> 
     out
 }
 
-fn keyframes(keys: &[(f64, f32)], t: f64) -> f32 {
-    match keys.len() {
-        0 => 0.0,
-        _ if t <= keys[0].0 => keys[0].1,
-        _ => {
-            let k = keys.partition_point(|(tk, _)| *tk <= t);
-            if k >= keys.len() {
-                return keys[keys.len() - 1].1;
-            }
-            let ((t0, a), (t1, b)) = (keys[k - 1], keys[k]);
-            a + (b - a) * ((t - t0) / (t1 - t0)) as f32
-        }
+/// Keyframes (t, value) at `t`: `lerp` between the two around it, held at the ends.
+fn interpolate<T: Copy>(keys: &[(f64, T)], t: f64, lerp: impl Fn(T, T, f32) -> T) -> T {
+    if t <= keys[0].0 {
+        return keys[0].1;
     }
+    let k = keys.partition_point(|(tk, _)| *tk <= t);
+    if k >= keys.len() {
+        return keys[keys.len() - 1].1;
+    }
+    let ((t0, a), (t1, b)) = (keys[k - 1], keys[k]);
+    lerp(a, b, ((t - t0) / (t1 - t0)) as f32)
+}
+
+fn keyframes(keys: &[(f64, f32)], t: f64) -> f32 {
+    if keys.is_empty() {
+        return 0.0;
+    }
+    interpolate(keys, t, |a, b, u| a + (b - a) * u)
 }
 
 impl Timeline {

@@ -159,15 +159,7 @@ impl Dyes {
     /// Keeps the particles `keep` marks, in order.
     pub(super) fn retain(&mut self, keep: &[bool]) {
         for ck in &mut self.c {
-            let mut w = 0;
-            for (r, &k) in keep.iter().enumerate() {
-                if k {
-                    ck[w] = ck[r];
-                    w += 1;
-                }
-            }
-            ck.truncate(w);
-            ck.resize(w + LANES, 0.0);
+            super::show::compact(ck, keep, Some((LANES, 0.0)));
         }
     }
 

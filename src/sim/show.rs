@@ -309,19 +309,6 @@ impl<V: Vector> World<V> {
         if kept == n {
             return;
         }
-        fn compact<T: Copy>(c: &mut Vec<T>, keep: &[bool], pad: Option<(usize, T)>) {
-            let mut w = 0;
-            for (r, &k) in keep.iter().enumerate() {
-                if k {
-                    c[w] = c[r];
-                    w += 1;
-                }
-            }
-            c.truncate(w);
-            if let Some((lanes, zero)) = pad {
-                c.resize(w + lanes, zero);
-            }
-        }
         let lanes = Some((super::LANES, 0.0f32));
         for d in 0..V::DIM {
             compact(&mut self.x[d], &keep, lanes);
@@ -466,6 +453,21 @@ impl<V: Vector> World<V> {
         speed = speed.max(0.1 * f64::from(self.sound_speed));
         let heaviest = show.fluids.iter().map(|f| f64::from(f.mass)).fold(0.0, f64::max);
         4.0 * 0.5 * heaviest * capacity as f64 * speed * speed
+    }
+}
+
+/// Keeps the entries `keep` marks, in order, then pads with `pad.0` copies of `pad.1`.
+pub(super) fn compact<T: Copy>(c: &mut Vec<T>, keep: &[bool], pad: Option<(usize, T)>) {
+    let mut w = 0;
+    for (r, &k) in keep.iter().enumerate() {
+        if k {
+            c[w] = c[r];
+            w += 1;
+        }
+    }
+    c.truncate(w);
+    if let Some((lanes, zero)) = pad {
+        c.resize(w + lanes, zero);
     }
 }
 

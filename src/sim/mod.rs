@@ -620,8 +620,8 @@ impl<V: Vector> World<V> {
             _dim: PhantomData,
         };
         if world.show.is_some() {
+            // The dish's turn and the viscosities are brought to each time by `update_forces`.
             world.reserve_capacity(world.capacity);
-            world.sync_show(0.0);
             world.play_events();
         }
         world
@@ -925,7 +925,6 @@ impl<V: Vector> World<V> {
         self.last_dt = dt;
         self.forces_fresh = false;
         if report.blowup.is_none() && self.show.is_some() {
-            self.sync_show(self.time());
             self.play_events();
         }
         match report.blowup {

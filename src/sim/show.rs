@@ -333,7 +333,8 @@ impl<V: Vector> World<V> {
     /// largest squared acceleration after them (0 when nothing pulled).
     pub(super) fn show_forces(&mut self, t: f64) -> f32 {
         let Some(show) = &self.show else { return 0.0 };
-        let hands: Vec<(&Hand, f32, f32, V)> = show
+        // Each acting hand at its strength and reach now, made once a pass, not per particle.
+        let hands: Vec<(Hand, V)> = show
             .timeline
             .events
             .iter()
@@ -343,7 +344,10 @@ impl<V: Vector> World<V> {
                     let envelope = event.envelope(t);
                     let strength = show.timeline.value(e, Param::Strength, hand.strength, t);
                     let radius = show.timeline.value(e, Param::Radius, hand.radius, t).max(1e-9);
-                    (envelope > 0.0).then(|| (hand, strength * envelope, radius, V::from_xyz(hand.centre_at(t))))
+                    (envelope > 0.0).then(|| {
+                        let now = Hand { strength: strength * envelope, radius, path: Vec::new(), ..hand.clone() };
+                        (now, V::from_xyz(hand.centre_at(t)))
+                    })
                 }
                 _ => None,
             })
@@ -389,14 +393,13 @@ impl<V: Vector> World<V> {
                     let xi = V::from_fn(|d| x[d][i]);
                     let vi = V::from_fn(|d| v[d][i]);
                     let mut pull = V::ZERO;
-                    for ((hand, strength, radius, centre), &rate) in hands.iter().zip(&hand_rates) {
+                    for ((hand, centre), &rate) in hands.iter().zip(&hand_rates) {
                         let r = xi - *centre;
-                        let w = hand.falloff.weight(r.length() / radius);
+                        let w = hand.falloff.weight(r.length() / hand.radius);
                         if w == 0.0 {
                             continue;
                         }
-                        let scaled = Hand { strength: *strength, radius: *radius, ..(*hand).clone() };
-                        let u = show.hand_velocity(&scaled, r, xi, plane, t);
+                        let u = show.hand_velocity(hand, r, xi, plane, t);
                         for d in [plane.0, plane.1] {
                             if d < V::DIM {
                                 pull.set_axis(d, pull.axis(d) + rate * w * (u.axis(d) - vi.axis(d)));
